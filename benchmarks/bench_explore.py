@@ -12,7 +12,7 @@ import argparse
 import time
 
 from sims.fleet import ExploreScenario, run_in_process, run_processes
-from sims.maps import DEFAULT_WORLD
+from sims.worlds import DEFAULT_WORLD
 
 BUDGET_S = 30.0
 

@@ -14,7 +14,7 @@ import time
 
 import numpy as np
 
-from coordinator.fusion import MapFusion
+from gridmap.fusion import MapFusion
 from protocol import codec
 from protocol.grid import GridGeometry
 from protocol.messages import MapDelta

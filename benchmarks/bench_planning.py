@@ -19,10 +19,11 @@ import numpy as np
 import numpy.typing as npt
 
 from coordinator.frontiers import find_frontiers
-from coordinator.planning import GridPlanner, traversable
+from gridmap.occupancy import OccupancyMap
+from gridmap.planning import GridPlanner, traversable
 from protocol.grid import FREE, OCCUPIED, UNKNOWN
 from sims.laser import LaserConfig, LaserScanner
-from sims.maps import OccupancyMap, load_world
+from sims.worlds import load_world
 
 
 def best_ms(action: Callable[[], object], repeat: int = 5) -> float:

@@ -7,8 +7,8 @@ class CoordinatorError(Exception):
     """Root of every error raised by ``coordinator``."""
 
 
-class PlanningError(CoordinatorError):
-    """A grid planner was given invalid input (shape, cell off the grid, bad radius)."""
+class FrontierError(CoordinatorError):
+    """Frontier extraction was given invalid input (shapes, sizes, spacing)."""
 
 
 class WatchmanError(CoordinatorError):

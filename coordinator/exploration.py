@@ -3,8 +3,8 @@
 DESIGN.md "Iteration semantics": frontiers of the fused floor map are sampled into goals,
 every robot's path cost to every goal is its shortest grid path for its radius, and an
 :class:`~coordinator.allocation.Allocator` picks goals. The same planner code serves the
-agents (:class:`GridPathPlanner`), so an agent drives the path whose length the
-coordinator costed.
+agents (:class:`gridmap.planning.GridPathPlanner`), so an agent drives the path whose length
+the coordinator costed.
 """
 
 from __future__ import annotations
@@ -20,7 +20,7 @@ import numpy.typing as npt
 from coordinator.allocation import Allocation, AllocationProblem, Allocator, Goal
 from coordinator.errors import CoordinatorError
 from coordinator.frontiers import Frontier, find_frontiers
-from coordinator.planning import GridPlanner, traversable
+from gridmap.planning import GridPlanner, start_cell, traversable
 from protocol.config import load_config
 from protocol.grid import GridGeometry
 
@@ -80,16 +80,6 @@ class IterationPlan:
         return bool(np.isfinite(self.problem.costs_m).any())
 
 
-def _start_cell(
-    planner: GridPlanner, geometry: GridGeometry, x_m: float, y_m: float
-) -> tuple[int, int] | None:
-    ix, iy = geometry.world_to_cell(x_m, y_m)
-    ix = min(max(ix, 0), geometry.width - 1)
-    iy = min(max(iy, 0), geometry.height - 1)
-    cell: tuple[int, int] | None = planner.nearest_passable((ix, iy))
-    return cell
-
-
 def plan_iteration(
     cells: npt.NDArray[np.int8],
     geometry: GridGeometry,
@@ -122,7 +112,7 @@ def plan_iteration(
         goal_ix = np.array([g.cell[0] for g in goals])
         goal_iy = np.array([g.cell[1] for g in goals])
         for row, robot in enumerate(robots):
-            start = _start_cell(planner, geometry, robot.x_m, robot.y_m)
+            start = start_cell(planner, geometry, robot.x_m, robot.y_m)
             if start is not None:
                 costs[row] = planner.distances_from(start)[goal_iy, goal_ix]
     problem = AllocationProblem(
@@ -134,31 +124,3 @@ def plan_iteration(
     return IterationPlan(
         frontiers=tuple(frontiers), problem=problem, allocation=allocator.allocate(problem)
     )
-
-
-class GridPathPlanner:
-    """:class:`agents.backend.PathPlanner` on the coordinator's grid planner."""
-
-    def __init__(self, robot_radius_m: float) -> None:
-        self.robot_radius_m = robot_radius_m
-
-    def plan(
-        self,
-        cells: npt.NDArray[np.int8],
-        geometry: GridGeometry,
-        start_xy: tuple[float, float],
-        goal_xy: tuple[float, float],
-    ) -> list[tuple[float, float]] | None:
-        """Start point, then the centres of the path's cells up to the goal cell."""
-        planner = GridPlanner(
-            traversable(cells, geometry, self.robot_radius_m), geometry.resolution_m
-        )
-        start = _start_cell(planner, geometry, *start_xy)
-        goal = geometry.world_to_cell(*goal_xy)
-        if start is None or not geometry.contains(*goal):
-            return None
-        planner.distances_from(start)
-        cells_path = planner.path_to(goal)
-        if cells_path is None:
-            return None
-        return [start_xy, *(geometry.cell_to_world(ix, iy) for ix, iy in cells_path)]

@@ -15,7 +15,7 @@ import numpy as np
 import numpy.typing as npt
 from scipy import ndimage
 
-from coordinator.errors import PlanningError
+from coordinator.errors import FrontierError
 from protocol.grid import FREE, UNKNOWN, GridGeometry
 
 __all__ = ["Frontier", "find_frontiers", "frontier_mask"]
@@ -39,14 +39,14 @@ class Frontier:
 
     def __post_init__(self) -> None:
         if self.id < 0:
-            raise PlanningError(f"frontier id must be >= 0, got {self.id}")
+            raise FrontierError(f"frontier id must be >= 0, got {self.id}")
         cells = np.array(self.cells, dtype=np.int64, copy=True)
         if cells.ndim != 2 or cells.shape[1] != 2 or cells.shape[0] == 0:
-            raise PlanningError(
+            raise FrontierError(
                 f"frontier cells must be a non-empty (n, 2) array, got {cells.shape}"
             )
         if not self.goals:
-            raise PlanningError("a frontier needs at least one goal cell")
+            raise FrontierError("a frontier needs at least one goal cell")
         cells.flags.writeable = False
         object.__setattr__(self, "cells", cells)
 
@@ -103,23 +103,23 @@ def find_frontiers(
             for this robot size).
 
     Raises:
-        PlanningError: shapes disagree or a parameter is out of range.
+        FrontierError: shapes disagree or a parameter is out of range.
     """
     cells = np.asarray(cells)
     passable = np.asarray(passable)
     expected = (geometry.height, geometry.width)
     if cells.shape != expected or passable.shape != expected:
-        raise PlanningError(
+        raise FrontierError(
             f"cells {cells.shape} and passable {passable.shape} must match geometry {expected}"
         )
     if passable.dtype != np.bool_:
-        raise PlanningError(f"passable must be a bool array, got {passable.dtype}")
+        raise FrontierError(f"passable must be a bool array, got {passable.dtype}")
     if min_size_cells < 1:
-        raise PlanningError(f"min_size_cells must be >= 1, got {min_size_cells}")
+        raise FrontierError(f"min_size_cells must be >= 1, got {min_size_cells}")
     if not (math.isfinite(goal_spacing_m) and goal_spacing_m > 0):
-        raise PlanningError(f"goal_spacing_m must be a finite number > 0, got {goal_spacing_m}")
+        raise FrontierError(f"goal_spacing_m must be a finite number > 0, got {goal_spacing_m}")
     if not (math.isfinite(snap_radius_m) and snap_radius_m >= 0):
-        raise PlanningError(f"snap_radius_m must be a finite number >= 0, got {snap_radius_m}")
+        raise FrontierError(f"snap_radius_m must be a finite number >= 0, got {snap_radius_m}")
 
     labels, count = ndimage.label(frontier_mask(cells), structure=np.ones((3, 3), dtype=bool))
     if count == 0 or not passable.any():

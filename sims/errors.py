@@ -7,10 +7,6 @@ class SimError(Exception):
     """Root of every error raised by ``sims``."""
 
 
-class MapError(SimError):
-    """A map file (YAML or PGM) or a map array is missing or malformed."""
-
-
 class SensorError(SimError):
     """A simulated sensor was given an invalid configuration or pose."""
 

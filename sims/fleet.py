@@ -25,21 +25,22 @@ import numpy as np
 
 from agents.ugv import AgentConfig, UgvAgent
 from coordinator.allocation import make_allocator
-from coordinator.exploration import ExplorationConfig, GridPathPlanner
-from coordinator.planning import traversable
-from coordinator.result_io import load_result
-from coordinator.service import (
+from coordinator.exploration import ExplorationConfig
+from coordinator.services.exploration import (
     CoordinatorConfig,
     ExplorationCoordinator,
     IterationInfo,
     RunResult,
 )
+from coordinator.services.result_io import load_result
+from gridmap.occupancy import OccupancyMap
+from gridmap.planning import GridPathPlanner, traversable
 from protocol.bus import Bus, BusConfig
 from protocol.config import load_config
 from sims.errors import SimError
 from sims.laser import LaserConfig
-from sims.maps import OccupancyMap, load_world
 from sims.vehicle import SimLaser, SimVehicle
+from sims.worlds import load_world
 
 log = logging.getLogger(__name__)
 
@@ -249,7 +250,7 @@ def agent_argv(
     return [
         sys.executable,
         "-m",
-        "agents.cli",
+        "cli.agent",
         "--id",
         agent_id,
         "--kind",
@@ -284,7 +285,7 @@ def coordinator_argv(scenario: ExploreScenario, endpoint: str, result_path: Path
     return [
         sys.executable,
         "-m",
-        "coordinator.cli",
+        "cli.coordinator",
         "--fleet",
         scenario.fleet,
         "--world",

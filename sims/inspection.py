@@ -18,7 +18,7 @@ import numpy.typing as npt
 
 from agents.inspector import InspectionAgent
 from agents.ugv import AgentConfig
-from coordinator.inspection_service import (
+from coordinator.services.inspection import (
     InspectionCoordinator,
     InspectionRun,
     InspectionServiceConfig,

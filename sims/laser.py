@@ -17,9 +17,9 @@ from dataclasses import dataclass
 import numpy as np
 import numpy.typing as npt
 
+from gridmap.occupancy import OccupancyMap
 from protocol.grid import FREE, OCCUPIED, UNKNOWN
 from sims.errors import SensorError
-from sims.maps import OccupancyMap
 
 __all__ = ["LaserConfig", "LaserScanner"]
 

@@ -8,9 +8,9 @@ from typing import Any
 
 import numpy as np
 
-from coordinator.service import RunResult
+from coordinator.services.exploration import RunResult
+from gridmap.occupancy import OccupancyMap, reachable_free
 from protocol.grid import FREE, OCCUPIED, UNKNOWN
-from sims.maps import OccupancyMap, reachable_free
 
 
 def _stats(values: list[float]) -> dict[str, float]:

@@ -9,10 +9,10 @@ import numpy as np
 import numpy.typing as npt
 
 from agents.backend import VehiclePose
+from gridmap.occupancy import OccupancyMap
 from protocol.grid import GridGeometry
 from sims.errors import SimError
 from sims.laser import LaserConfig, LaserScanner
-from sims.maps import OccupancyMap
 from sims.motion import follow_path
 
 #: Correlation length of the simulated tracking error.

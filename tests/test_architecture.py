@@ -8,16 +8,20 @@ from pathlib import Path
 import pytest
 
 REPO = Path(__file__).resolve().parents[1]
-PACKAGES = ("protocol", "agents", "coordinator", "sims")
-#: What each package may import from the project (DESIGN.md "Dependency direction").
+PACKAGES = ("protocol", "gridmap", "agents", "coordinator", "sims", "experiments", "cli")
+_LIBRARIES = {"protocol", "gridmap", "agents", "coordinator"}
+#: What each package may import from the project (DESIGN.md "Dependency direction":
+#: protocol <- gridmap <- {agents, coordinator} <- sims <- experiments <- cli).
 ALLOWED = {
     "protocol": {"protocol"},
-    "agents": {"agents", "protocol"},
-    "coordinator": {"coordinator", "protocol"},
-    "sims": {"sims", "agents", "coordinator", "protocol"},
+    "gridmap": {"gridmap", "protocol"},
+    "agents": {"agents", "gridmap", "protocol"},
+    "coordinator": {"coordinator", "gridmap", "protocol"},
+    "sims": {"sims"} | _LIBRARIES,
+    "experiments": {"experiments", "sims"} | _LIBRARIES,
+    # cli/ is the composition root behind every console script: the one exemption.
+    "cli": set(PACKAGES),
 }
-#: Composition roots behind console scripts may wire any package together.
-COMPOSITION_ROOTS = {"agents/cli.py", "coordinator/cli.py", "protocol/router_cli.py"}
 
 
 def _imports(path: Path) -> set[str]:
@@ -39,8 +43,6 @@ def _modules() -> list[Path]:
 def test_imports_follow_the_dependency_direction(path: Path) -> None:
     """No module imports a project package its layer may not depend on."""
     rel = str(path.relative_to(REPO))
-    if rel in COMPOSITION_ROOTS:
-        return
     package = rel.split("/", maxsplit=1)[0]
     project = _imports(path) & set(PACKAGES)
     assert project <= ALLOWED[package], f"{rel} imports {sorted(project - ALLOWED[package])}"
@@ -58,3 +60,13 @@ def test_the_walk_sees_every_package() -> None:
     """The checks above run over real modules of every package."""
     seen = {str(p.relative_to(REPO)).split("/")[0] for p in _modules()}
     assert seen == set(PACKAGES)
+
+
+def test_console_scripts_live_in_cli() -> None:
+    """Every console script's entry point is a module of cli/ (the only layer-crossing one)."""
+    import tomllib
+
+    scripts = tomllib.loads((REPO / "pyproject.toml").read_text())["project"]["scripts"]
+    assert scripts
+    for name, target in scripts.items():
+        assert target.startswith("cli."), f"{name} -> {target} is outside cli/"

@@ -10,7 +10,7 @@ import numpy.typing as npt
 
 from agents.backend import VehiclePose
 from agents.ugv import AgentConfig, UgvAgent
-from coordinator.exploration import GridPathPlanner
+from gridmap.planning import GridPathPlanner
 from protocol import codec
 from protocol.bus import Bus, Envelope
 from protocol.errors import BusError

@@ -12,7 +12,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from coordinator.errors import PlanningError
+from coordinator.errors import FrontierError
 from coordinator.frontiers import Frontier, find_frontiers, frontier_mask
 from protocol.grid import FREE, OCCUPIED, UNKNOWN, GridGeometry
 
@@ -190,12 +190,12 @@ def test_frontier_cells_are_read_only() -> None:
 
 
 def test_frontier_fields_are_validated() -> None:
-    """A Frontier without cells or goals raises PlanningError."""
-    with pytest.raises(PlanningError, match="non-empty"):
+    """A Frontier without cells or goals raises FrontierError."""
+    with pytest.raises(FrontierError, match="non-empty"):
         Frontier(
             id=0, cells=np.zeros((0, 2), dtype=np.int64), centroid_xy=(0.0, 0.0), goals=((0, 0),)
         )
-    with pytest.raises(PlanningError, match="at least one goal"):
+    with pytest.raises(FrontierError, match="at least one goal"):
         Frontier(id=0, cells=np.array([[0, 0]]), centroid_xy=(0.0, 0.0), goals=())
 
 
@@ -208,14 +208,14 @@ def test_frontier_fields_are_validated() -> None:
     ],
 )
 def test_parameters_are_validated(kwargs: dict[str, Any], message: str) -> None:
-    """Out-of-range parameters raise PlanningError."""
+    """Out-of-range parameters raise FrontierError."""
     cells, geometry = make(["..?"])
-    with pytest.raises(PlanningError, match=message):
+    with pytest.raises(FrontierError, match=message):
         find_frontiers(cells, geometry, cells == FREE, **kwargs)
 
 
 def test_shape_mismatch_is_rejected() -> None:
-    """A passable array of another shape raises PlanningError."""
+    """A passable array of another shape raises FrontierError."""
     cells, geometry = make(["..?", "..."])
-    with pytest.raises(PlanningError, match="must match geometry"):
+    with pytest.raises(FrontierError, match="must match geometry"):
         find_frontiers(cells, geometry, np.ones((3, 3), dtype=bool))

@@ -9,7 +9,7 @@ import pytest
 
 from agents.ugv import AgentConfig
 from coordinator.exploration import ExplorationConfig
-from coordinator.service import CoordinatorConfig
+from coordinator.services.exploration import CoordinatorConfig
 from protocol.bus import BusConfig
 from protocol.config import ConfigError, load_config
 from sims.fleet import ExploreScenario

@@ -10,13 +10,13 @@ from typing import Any
 import numpy as np
 import pytest
 
-from coordinator.service import IterationInfo
+from cli.sim import main as sim_main
+from coordinator.services.exploration import IterationInfo
 from protocol.grid import FREE
-from sims.cli import main as sim_main
 from sims.errors import SimError
 from sims.fleet import ExploreScenario, run_in_process, run_processes
-from sims.maps import load_world
 from sims.summary import floor_coverage
+from sims.worlds import load_world
 from tests.sims.small_world import write_two_rooms
 
 STARTS = ((1.0, 1.5), (1.0, 2.2))

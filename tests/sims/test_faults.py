@@ -14,8 +14,8 @@ import msgpack
 import numpy as np
 import pytest
 
-from coordinator.result_io import load_result
-from coordinator.service import IterationInfo
+from coordinator.services.exploration import IterationInfo
+from coordinator.services.result_io import load_result
 from protocol import codec
 from protocol.bus import Bus, BusConfig, Inbox
 from protocol.grid import GridGeometry
@@ -28,7 +28,7 @@ from sims.fleet import (
     resolve_starts,
     run_in_process,
 )
-from sims.maps import load_world
+from sims.worlds import load_world
 
 
 def _bad_payloads(geometry: GridGeometry) -> list[tuple[str, bytes]]:

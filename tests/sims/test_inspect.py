@@ -8,6 +8,7 @@ from pathlib import Path
 
 import pytest
 
+from cli.sim import main as sim_main
 from coordinator.watchman import (
     DepotMode,
     InspectionProblem,
@@ -16,7 +17,6 @@ from coordinator.watchman import (
     make_solver,
     plan_inspection,
 )
-from sims.cli import main as sim_main
 from sims.errors import SimError
 from sims.inspection import InspectionScenario, execute_plan, routes_from_plan
 

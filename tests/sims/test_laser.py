@@ -10,10 +10,11 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
+from gridmap.occupancy import OccupancyMap
 from protocol.grid import FREE, OCCUPIED, UNKNOWN, GridGeometry
 from sims.errors import SensorError, SimError
 from sims.laser import LaserConfig, LaserScanner
-from sims.maps import DEFAULT_WORLD, OccupancyMap, load_world
+from sims.worlds import DEFAULT_WORLD, load_world
 
 
 def box(width: int, height: int, resolution_m: float = 0.1) -> OccupancyMap:

@@ -8,8 +8,8 @@ from pathlib import Path
 
 import pytest
 
+from cli.track_solve import register, run
 from coordinator.tracking.readers import write_problem
-from sims.track_cmd import register, run
 from tests.coordinator.tracking.helpers import small
 
 

@@ -12,7 +12,7 @@ from pathlib import Path
 from typing import Any
 
 from coordinator.errors import CoordinatorError
-from coordinator.inspection_service import InspectionRun
+from coordinator.services.inspection import InspectionRun
 from coordinator.watchman import (
     DepotMode,
     InspectionProblem,
@@ -22,6 +22,7 @@ from coordinator.watchman import (
     plan_inspection,
 )
 from coordinator.watchman.plan import SOLVER_KINDS
+from gridmap.errors import GridMapError
 from sims.errors import SimError
 from sims.inspection import InspectionScenario, execute_plan
 
@@ -121,7 +122,7 @@ def run(args: argparse.Namespace) -> int:
             DepotMode(args.depots),
             make_solver(args.solver, args.time_limit, len(problem.viewpoints)),
         )
-    except (CoordinatorError, SimError) as exc:
+    except (CoordinatorError, SimError, GridMapError) as exc:
         print(f"tandem-sim inspect: {exc}")
         return 2
     result = execute_plan(problem, plan, scenario)

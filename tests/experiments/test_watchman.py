@@ -11,9 +11,9 @@ import pytest
 from hypothesis import given
 from hypothesis import strategies as st
 
+from cli.experiment_watchman import register, run
 from coordinator.watchman import DepotMode, brute_force_gtsp, reduce_to_gtsp
-from sims.errors import SimError
-from sims.watchman_experiment import (
+from experiments.watchman import (
     ExperimentConfig,
     MethodRow,
     SweepRow,
@@ -21,7 +21,7 @@ from sims.watchman_experiment import (
     problem_for_seed,
     table_methods,
 )
-from sims.watchman_experiment_cmd import register, run
+from sims.errors import SimError
 
 TOL = 1e-6
 TINY = [

@@ -8,15 +8,15 @@ from pathlib import Path
 
 import pytest
 
-from sims.errors import TrackingRunError
-from sims.tracking_experiment import (
+from cli.experiment_tracking import register, run
+from experiments.tracking import (
     ExperimentConfig,
     authors_reported,
     run_cover,
     run_h_sweep,
     summarise,
 )
-from sims.tracking_experiment_cmd import register, run
+from sims.errors import TrackingRunError
 
 TINY = ExperimentConfig(source="generated", robots=(3, 5), targets=(8,), degrees=(2,), instances=3)
 

@@ -7,7 +7,8 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from coordinator.fusion import MapFusion, MapMismatchError
+from gridmap.errors import MapMismatchError
+from gridmap.fusion import MapFusion
 from protocol.grid import UNKNOWN, GridGeometry
 from protocol.messages import MapDelta
 

@@ -19,8 +19,9 @@ from collections.abc import Sequence
 from coordinator.allocation import ALLOCATORS, make_allocator
 from coordinator.errors import CoordinatorError
 from coordinator.exploration import ExplorationConfig
-from coordinator.result_io import save_result
-from coordinator.service import CoordinatorConfig, ExplorationCoordinator
+from coordinator.services.exploration import CoordinatorConfig, ExplorationCoordinator
+from coordinator.services.result_io import save_result
+from gridmap.errors import GridMapError
 from protocol.bus import Bus, add_bus_arguments, bus_config_from_args
 from protocol.errors import ProtocolError
 
@@ -45,8 +46,7 @@ def build_parser() -> argparse.ArgumentParser:
 
 def main(argv: Sequence[str] | None = None) -> int:
     """Run one exploration; exit 0 when it completed, 1 when it stopped early."""
-    from sims.errors import SimError
-    from sims.maps import DEFAULT_WORLD, load_world
+    from sims.worlds import DEFAULT_WORLD, load_world
 
     parser = build_parser()
     args = parser.parse_args(argv)
@@ -79,7 +79,7 @@ def main(argv: Sequence[str] | None = None) -> int:
             "completed" if result.completed else "stopped",
             result.iterations,
         )
-    except (ProtocolError, CoordinatorError, SimError) as exc:
+    except (ProtocolError, CoordinatorError, GridMapError) as exc:
         parser.exit(2, f"tandem-coordinator: {exc}\n")
     return 0 if result.completed else 1
 

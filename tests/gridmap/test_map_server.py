@@ -1,4 +1,4 @@
-"""Tests for sims.maps: ROS map_server loading, OccupancyMap, built-in worlds."""
+"""Tests for gridmap.map_server: ROS map_server loading, OccupancyMap, built-in worlds."""
 
 from __future__ import annotations
 
@@ -10,17 +10,11 @@ import numpy.typing as npt
 import pytest
 import yaml
 
+from gridmap.errors import GridMapError, MapError
+from gridmap.map_server import load_map, parse_pgm
+from gridmap.occupancy import OccupancyMap, reachable_free
 from protocol.grid import FREE, OCCUPIED, UNKNOWN, GridGeometry
-from sims.errors import MapError, SimError
-from sims.maps import (
-    DEFAULT_WORLD,
-    OccupancyMap,
-    load_map,
-    load_world,
-    parse_pgm,
-    reachable_free,
-    world_names,
-)
+from sims.worlds import DEFAULT_WORLD, load_world, world_names
 
 SHARED_MAPS = Path(__file__).resolve().parents[2] / ".." / "shared" / "data" / "maps"
 BUILT_IN = ("room_with_corner", "loop_with_corridor", "corridor", "aws_small_house", "nav2_depot")
@@ -273,8 +267,8 @@ def test_yaml_that_is_not_utf8_is_rejected(tmp_path: Path) -> None:
 
 
 def test_map_error_is_a_sim_error() -> None:
-    """MapError derives from the package root SimError."""
-    assert issubclass(MapError, SimError)
+    """MapError derives from the package root GridMapError."""
+    assert issubclass(MapError, GridMapError)
 
 
 def small_map(rows: list[list[int]]) -> OccupancyMap:

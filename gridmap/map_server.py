@@ -1,4 +1,4 @@
-"""ROS map_server maps (YAML + PGM) as trinary occupancy grids, and the built-in worlds.
+"""ROS map_server maps (YAML + PGM) read as trinary occupancy grids.
 
 The YAML keys and the pixel-to-occupancy rule are those of ROS map_server (``map_server``
 wiki, section "YAML format"; nav2_map_server ``loadMapFromFile``):
@@ -19,94 +19,23 @@ Rotated maps (non-zero origin yaw) are rejected: tandem grids are axis aligned.
 
 from __future__ import annotations
 
-import importlib.resources
 import math
-from collections.abc import Callable, Iterable
-from dataclasses import dataclass
-from importlib.resources.abc import Traversable
+from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 import numpy.typing as npt
 import yaml
-from scipy import ndimage
 
-from protocol.grid import CELL_VALUES, FREE, OCCUPIED, UNKNOWN, GridGeometry
-from sims.errors import MapError
+from gridmap.errors import MapError
+from gridmap.occupancy import OccupancyMap
+from protocol.grid import FREE, OCCUPIED, UNKNOWN, GridGeometry
 
-__all__ = [
-    "DEFAULT_WORLD",
-    "OccupancyMap",
-    "load_map",
-    "load_world",
-    "parse_pgm",
-    "reachable_free",
-    "world_names",
-]
+__all__ = ["load_map", "parse_map", "parse_pgm"]
 
-DEFAULT_WORLD = "room_with_corner"
 _REQUIRED_KEYS = ("image", "resolution", "origin", "negate", "occupied_thresh", "free_thresh")
 _MODES = ("trinary", "scale", "raw")
-
-
-@dataclass(frozen=True, slots=True, kw_only=True)
-class OccupancyMap:
-    """A trinary occupancy grid: ``cells[iy, ix]`` in {-1, 0, 100}, row 0 at the origin.
-
-    The array is copied and made read-only on construction.
-    """
-
-    geometry: GridGeometry
-    cells: npt.NDArray[np.int8]
-
-    def __post_init__(self) -> None:
-        cells = self.cells
-        if not isinstance(cells, np.ndarray):
-            raise MapError(f"cells must be a numpy array, got {type(cells).__name__}")
-        if cells.dtype != np.int8:
-            raise MapError(f"cells must have dtype int8, got {cells.dtype}; use astype(np.int8)")
-        expected = (self.geometry.height, self.geometry.width)
-        if cells.shape != expected:
-            raise MapError(
-                f"cells shape {cells.shape} does not match geometry (height, width) {expected}"
-            )
-        bad = ~np.isin(cells, CELL_VALUES)
-        if bad.any():
-            iy, ix = (int(v) for v in np.argwhere(bad)[0])
-            raise MapError(
-                f"cell (ix={ix}, iy={iy}) has value {int(cells[iy, ix])}; "
-                f"allowed values are {CELL_VALUES} (unknown, free, occupied)"
-            )
-        frozen = np.array(cells, dtype=np.int8, copy=True)
-        frozen.flags.writeable = False
-        object.__setattr__(self, "cells", frozen)
-
-    def __eq__(self, other: object) -> bool:
-        if not isinstance(other, OccupancyMap):
-            return NotImplemented
-        return self.geometry == other.geometry and np.array_equal(self.cells, other.cells)
-
-    def __hash__(self) -> int:
-        return hash((self.geometry, self.cells.tobytes()))
-
-    def value_at(self, x_m: float, y_m: float) -> int:
-        """The cell value at a point of the map frame; UNKNOWN off the grid."""
-        ix, iy = self.geometry.world_to_cell(x_m, y_m)
-        if not self.geometry.contains(ix, iy):
-            return UNKNOWN
-        return int(self.cells[iy, ix])
-
-    def is_free(self, x_m: float, y_m: float) -> bool:
-        """Whether the point lies on a FREE cell (False off the grid or for non-finite input)."""
-        if not (math.isfinite(x_m) and math.isfinite(y_m)):
-            return False
-        return self.value_at(x_m, y_m) == FREE
-
-    @property
-    def free_count(self) -> int:
-        """Number of FREE cells."""
-        return int(np.count_nonzero(self.cells == FREE))
 
 
 def parse_pgm(data: bytes, *, name: str = "<pgm>") -> tuple[npt.NDArray[np.uint16], int]:
@@ -203,82 +132,10 @@ def load_map(yaml_path: str | Path) -> OccupancyMap:
         raise MapError(
             f"{path}: map YAML is not UTF-8 text ({exc.reason} at byte {exc.start})"
         ) from exc
-    return _parse_map(text, read_image, name=str(path))
+    return parse_map(text, read_image, name=str(path))
 
 
-def world_names() -> list[str]:
-    """Names of the built-in worlds, sorted."""
-    root = _worlds_root()
-    return sorted(
-        entry.name
-        for entry in root.iterdir()
-        if entry.is_dir() and any(f.name.endswith(".yaml") for f in entry.iterdir())
-    )
-
-
-def load_world(name_or_yaml: str) -> OccupancyMap:
-    """Load a built-in world by name, or else a map YAML by path.
-
-    Raises:
-        MapError: an unknown name (the message lists the built-in worlds) or a bad map.
-    """
-    names = world_names()
-    if name_or_yaml in names:
-        folder = _worlds_root().joinpath(name_or_yaml)
-        yamls = sorted(
-            (f for f in folder.iterdir() if f.name.endswith(".yaml")), key=lambda f: f.name
-        )
-        if len(yamls) != 1:
-            raise MapError(f"built-in world {name_or_yaml!r} must hold exactly one YAML file")
-
-        def read_image(image: str) -> tuple[bytes, str]:
-            entry: Traversable = folder.joinpath(image)
-            if not entry.is_file():
-                raise MapError(f"built-in world {name_or_yaml!r}: image {image!r} not found")
-            return entry.read_bytes(), f"{name_or_yaml}/{image}"
-
-        text = yamls[0].read_text(encoding="utf-8")
-        return _parse_map(text, read_image, name=f"{name_or_yaml}/{yamls[0].name}")
-    if name_or_yaml.endswith((".yaml", ".yml")) or Path(name_or_yaml).is_file():
-        return load_map(name_or_yaml)
-    raise MapError(
-        f"unknown world {name_or_yaml!r}: give a map YAML path or one of {', '.join(names)}"
-    )
-
-
-def reachable_free(
-    occupancy: OccupancyMap, start_cells: Iterable[tuple[int, int]]
-) -> npt.NDArray[np.bool_]:
-    """FREE cells 8-connected (through FREE cells) to any start cell ``(ix, iy)``.
-
-    Raises:
-        MapError: a start cell is off the grid or not FREE.
-    """
-    free = occupancy.cells == FREE
-    labels, _ = ndimage.label(free, structure=np.ones((3, 3), dtype=bool))
-    keep: list[int] = []
-    for ix, iy in start_cells:
-        if not occupancy.geometry.contains(ix, iy):
-            raise MapError(f"start cell ({ix}, {iy}) is off the grid")
-        if not free[iy, ix]:
-            raise MapError(
-                f"start cell ({ix}, {iy}) is not free (value {int(occupancy.cells[iy, ix])}); "
-                "start robots on free floor"
-            )
-        keep.append(int(labels[iy, ix]))
-    return np.isin(labels, np.array(keep, dtype=labels.dtype))
-
-
-def _worlds_root() -> Traversable:
-    try:
-        return importlib.resources.files("sims").joinpath("worlds")
-    except NotADirectoryError:
-        # Python 3.11 cannot read resources of a namespace package whose path holds an
-        # editable-install hook; the package folder itself is then the resource root.
-        return Path(__file__).resolve().parent / "worlds"
-
-
-def _parse_map(
+def parse_map(
     text: str, read_image: Callable[[str], tuple[bytes, str]], *, name: str
 ) -> OccupancyMap:
     try:

@@ -15,10 +15,10 @@ from scipy import ndimage
 from scipy.sparse import csr_array
 from scipy.sparse.csgraph import dijkstra
 
-from coordinator.errors import PlanningError
+from gridmap.errors import PlanningError
 from protocol.grid import FREE, OCCUPIED, GridGeometry
 
-__all__ = ["GridPlanner", "traversable"]
+__all__ = ["GridPathPlanner", "GridPlanner", "start_cell", "traversable"]
 
 _NO_PREDECESSOR = -9999  # scipy.sparse.csgraph's marker for "no predecessor"
 
@@ -192,3 +192,42 @@ def _grid_graph(passable: npt.NDArray[np.bool_], resolution_m: float) -> csr_arr
     rows = np.concatenate(sources) if sources else np.empty(0, dtype=np.int64)
     cols = np.concatenate(targets) if targets else np.empty(0, dtype=np.int64)
     return csr_array((data, (rows, cols)), shape=(n, n))
+
+
+def start_cell(
+    planner: GridPlanner, geometry: GridGeometry, x_m: float, y_m: float
+) -> tuple[int, int] | None:
+    """The passable cell nearest to a point (clamped onto the grid); None if none is."""
+    ix, iy = geometry.world_to_cell(x_m, y_m)
+    ix = min(max(ix, 0), geometry.width - 1)
+    iy = min(max(iy, 0), geometry.height - 1)
+    cell: tuple[int, int] | None = planner.nearest_passable((ix, iy))
+    return cell
+
+
+class GridPathPlanner:
+    """A vehicle's path planner (``agents.backend.PathPlanner``) on :class:`GridPlanner`."""
+
+    def __init__(self, robot_radius_m: float) -> None:
+        self.robot_radius_m = robot_radius_m
+
+    def plan(
+        self,
+        cells: npt.NDArray[np.int8],
+        geometry: GridGeometry,
+        start_xy: tuple[float, float],
+        goal_xy: tuple[float, float],
+    ) -> list[tuple[float, float]] | None:
+        """Start point, then the centres of the path's cells up to the goal cell."""
+        planner = GridPlanner(
+            traversable(cells, geometry, self.robot_radius_m), geometry.resolution_m
+        )
+        start = start_cell(planner, geometry, *start_xy)
+        goal = geometry.world_to_cell(*goal_xy)
+        if start is None or not geometry.contains(*goal):
+            return None
+        planner.distances_from(start)
+        cells_path = planner.path_to(goal)
+        if cells_path is None:
+            return None
+        return [start_xy, *(geometry.cell_to_world(ix, iy) for ix, iy in cells_path)]

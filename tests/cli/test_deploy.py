@@ -10,7 +10,7 @@ from pathlib import Path
 
 import pytest
 
-from coordinator.result_io import load_result
+from coordinator.services.result_io import load_result
 from sims.fleet import ExploreScenario, agent_argv, coordinator_argv, free_endpoint
 from tests.sims.small_world import write_two_rooms
 
@@ -30,7 +30,7 @@ def test_exploration_through_a_standalone_router(tmp_path: Path) -> None:
     scenario = ExploreScenario(world=world, ugvs=2, starts=((1.0, 1.5), (1.0, 2.2)))
     endpoint = free_endpoint()
     result_path = tmp_path / "result.npz"
-    router = subprocess.Popen([sys.executable, "-m", "protocol.router_cli", "-l", endpoint])
+    router = subprocess.Popen([sys.executable, "-m", "cli.router", "-l", endpoint])
     procs: list[subprocess.Popen[bytes]] = []
     try:
         procs.append(

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import pytest
 
-from sims.cli import _route_experiment, build_parser
+from cli.sim import _route_experiment, build_parser
 
 
 def test_every_sub_command_is_registered() -> None:

@@ -7,8 +7,7 @@ import sys
 from pathlib import Path
 
 from coordinator.tracking.errors import TrackingError
-from sims.errors import SimError
-from sims.tracking_experiment import (
+from experiments.tracking import (
     CoverRow,
     ExperimentConfig,
     HRow,
@@ -20,6 +19,7 @@ from sims.tracking_experiment import (
     summarise,
     write_rows,
 )
+from sims.errors import SimError
 
 __all__ = ["register", "run"]
 

@@ -7,7 +7,7 @@ from typing import cast
 import numpy as np
 
 from coordinator.allocation import NearestAllocator
-from coordinator.service import AgentRecord, CoordinatorConfig, ExplorationCoordinator
+from coordinator.services.exploration import AgentRecord, CoordinatorConfig, ExplorationCoordinator
 from protocol import codec
 from protocol.bus import Bus
 from protocol.errors import BusError

@@ -19,8 +19,7 @@ from typing import Any
 
 from coordinator.errors import CoordinatorError
 from coordinator.watchman import DepotMode
-from sims.errors import SimError
-from sims.watchman_experiment import (
+from experiments.watchman import (
     THESIS_TABLE_2_1,
     ExperimentConfig,
     MethodRow,
@@ -32,6 +31,8 @@ from sims.watchman_experiment import (
     summarise_table,
     write_rows,
 )
+from gridmap.errors import GridMapError
+from sims.errors import SimError
 
 __all__ = ["register", "run"]
 
@@ -235,7 +236,7 @@ def run(args: argparse.Namespace) -> int:
             write_rows(out / "table2_1.csv", as_dicts(table))
             write_rows(out / "table2_1_summary.csv", summarise_table(table))
             _plot_table(table, out / "table2_1.png")
-    except (SimError, CoordinatorError) as exc:
+    except (SimError, CoordinatorError, GridMapError) as exc:
         print(f"experiment-watchman: {exc}", file=sys.stderr)
         return 2
     except OSError as exc:

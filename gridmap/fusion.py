@@ -17,14 +17,9 @@ from typing import Literal
 import numpy as np
 import numpy.typing as npt
 
-from coordinator.errors import CoordinatorError
+from gridmap.errors import MapMismatchError
 from protocol.grid import UNKNOWN, GridGeometry
 from protocol.messages import MapDelta
-
-
-class MapMismatchError(CoordinatorError):
-    """A delta that is well formed on the wire but cannot apply to this map."""
-
 
 FuseOutcome = Literal["applied", "held", "duplicate", "stale-epoch"]
 

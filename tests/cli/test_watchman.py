@@ -8,7 +8,7 @@ from pathlib import Path
 
 import pytest
 
-from sims import watchman_cmd
+from cli import watchman as watchman_cmd
 
 REPO = Path(__file__).resolve().parents[2]
 EXAMPLES = REPO / "examples" / "watchman"

@@ -21,6 +21,7 @@ from collections.abc import Sequence
 
 from agents.errors import AgentError
 from agents.ugv import AgentConfig, UgvAgent
+from gridmap.errors import GridMapError
 from protocol.bus import Bus, add_bus_arguments, bus_config_from_args
 from protocol.errors import ProtocolError
 
@@ -62,11 +63,11 @@ def build_parser() -> argparse.ArgumentParser:
 
 def main(argv: Sequence[str] | None = None) -> int:
     """Run one agent until the coordinator ends the run or SIGINT/SIGTERM."""
-    from coordinator.exploration import GridPathPlanner
+    from gridmap.planning import GridPathPlanner
     from sims.errors import SimError
     from sims.laser import LaserConfig
-    from sims.maps import DEFAULT_WORLD, load_world
     from sims.vehicle import SimLaser, SimVehicle
+    from sims.worlds import DEFAULT_WORLD, load_world
 
     parser = build_parser()
     args = parser.parse_args(argv)
@@ -110,7 +111,7 @@ def main(argv: Sequence[str] | None = None) -> int:
                 planner=GridPathPlanner(args.robot_radius_m),
             )
             agent.run(stop)
-    except (ProtocolError, AgentError, SimError) as exc:
+    except (ProtocolError, AgentError, SimError, GridMapError) as exc:
         parser.exit(2, f"tandem-agent: {exc}\n")
     return 0
 

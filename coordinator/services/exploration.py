@@ -25,7 +25,8 @@ import numpy.typing as npt
 from coordinator.allocation import Allocator
 from coordinator.errors import CoordinatorError
 from coordinator.exploration import ExplorationConfig, IterationPlan, RobotState, plan_iteration
-from coordinator.fusion import MapFusion
+from gridmap.errors import GridMapError
+from gridmap.fusion import MapFusion
 from protocol import codec, keys
 from protocol.bus import Bus, Envelope, Inbox
 from protocol.config import load_config
@@ -183,7 +184,7 @@ class ExplorationCoordinator:
                 self._take_status(codec.decode(envelope.payload, AgentStatus), envelope.key)
             elif envelope.tag == "report":
                 self._take_report(codec.decode(envelope.payload, Report), envelope.key)
-        except (ProtocolError, CoordinatorError) as exc:
+        except (ProtocolError, CoordinatorError, GridMapError) as exc:
             self._reject(exc, envelope.key)
 
     def _sender(self, key: str, agent_id: str) -> None:
@@ -315,7 +316,7 @@ class ExplorationCoordinator:
                     if delta.agent_id != agent or not delta.snapshot:
                         raise ProtocolError(f"bad resync answer from {agent}")
                     self.fusion.offer(delta)
-                except (ProtocolError, CoordinatorError) as exc:
+                except (ProtocolError, CoordinatorError, GridMapError) as exc:
                     self._reject(exc, key)
 
     def _wait_for_fleet(self) -> None:

@@ -15,18 +15,19 @@ from pathlib import Path
 
 from coordinator.allocation import ALLOCATORS
 from coordinator.errors import CoordinatorError
+from gridmap.errors import GridMapError
 from protocol.errors import ProtocolError
 from sims.errors import SimError
-from sims.maps import DEFAULT_WORLD
+from sims.worlds import DEFAULT_WORLD
 
 #: Modules with a ``register(subparsers)`` that adds their sub-commands.
 COMMAND_MODULES = (
-    "sims.watchman_cmd",
-    "sims.track_cmd",
-    "sims.inspect_cmd",
-    "sims.track_sim_cmd",
-    "sims.tracking_experiment_cmd",
-    "sims.watchman_experiment_cmd",
+    "cli.watchman",
+    "cli.track_solve",
+    "cli.inspection",
+    "cli.track",
+    "cli.experiment_tracking",
+    "cli.experiment_watchman",
 )
 
 
@@ -49,11 +50,12 @@ def _run_explore(args: argparse.Namespace) -> int:
     import numpy as np
     from rich.progress import BarColumn, Progress, TextColumn, TimeElapsedColumn
 
-    from coordinator.service import IterationInfo
+    from coordinator.services.exploration import IterationInfo
+    from gridmap.occupancy import reachable_free
     from protocol.grid import FREE
     from sims.fleet import ExploreScenario, run_in_process, run_processes
-    from sims.maps import load_world, reachable_free
     from sims.summary import build_summary, print_table, write_outputs
+    from sims.worlds import load_world
 
     scenario = ExploreScenario(
         world=args.world,
@@ -129,7 +131,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     )
     try:
         code: int = args.func(args)
-    except (SimError, CoordinatorError, ProtocolError) as exc:
+    except (SimError, CoordinatorError, ProtocolError, GridMapError) as exc:
         print(f"tandem-sim: {exc}", file=sys.stderr)
         return 2
     return code

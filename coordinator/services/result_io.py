@@ -1,4 +1,4 @@
-"""Saving and loading a :class:`~coordinator.service.RunResult` (one ``.npz`` file)."""
+"""Saving and loading a :class:`~coordinator.services.exploration.RunResult` (one ``.npz`` file)."""
 
 from __future__ import annotations
 
@@ -10,7 +10,7 @@ from typing import Any
 import numpy as np
 
 from coordinator.errors import CoordinatorError
-from coordinator.service import AgentRecord, RunResult
+from coordinator.services.exploration import AgentRecord, RunResult
 from protocol.grid import GridGeometry
 
 

@@ -7,7 +7,7 @@ import csv
 import json
 from pathlib import Path
 
-from sims.track_sim_cmd import register, run
+from cli.track import register, run
 
 
 def _parse(argv: list[str]) -> argparse.Namespace:

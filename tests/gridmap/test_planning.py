@@ -1,4 +1,4 @@
-"""Tests for coordinator.planning: traversability and the Dijkstra grid planner."""
+"""Tests for gridmap.planning: traversability and the Dijkstra grid planner."""
 
 from __future__ import annotations
 
@@ -12,9 +12,8 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from coordinator.errors import CoordinatorError, PlanningError
-from coordinator.exploration import GridPathPlanner
-from coordinator.planning import GridPlanner, traversable
+from gridmap.errors import GridMapError, PlanningError
+from gridmap.planning import GridPathPlanner, GridPlanner, traversable
 from protocol.grid import FREE, OCCUPIED, UNKNOWN, GridGeometry
 
 RES = 0.1
@@ -166,8 +165,8 @@ def test_planner_input_is_validated() -> None:
 
 
 def test_planning_error_is_a_coordinator_error() -> None:
-    """PlanningError derives from CoordinatorError."""
-    assert issubclass(PlanningError, CoordinatorError)
+    """PlanningError derives from GridMapError."""
+    assert issubclass(PlanningError, GridMapError)
 
 
 def test_nearest_passable_returns_a_passable_cell_unchanged() -> None:
