@@ -21,7 +21,7 @@ from coordinator.tracking.milp import build_cvxpy, solve_highs
 from coordinator.tracking.readers import load_problem
 from coordinator.tracking.solvers import make_solver
 
-SATA = Path(__file__).resolve().parents[1] / ".." / "shared" / "data" / "sata"
+SATA = Path(__file__).resolve().parents[1] / "tests" / "data" / "sata"
 
 
 def bench_optimal(reps: int) -> None:

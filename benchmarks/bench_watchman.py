@@ -33,7 +33,7 @@ from coordinator.watchman import (
     reduce_to_gtsp,
 )
 
-GTSP = Path(__file__).resolve().parents[1] / ".." / "shared" / "data" / "gtsp"
+GTSP = Path(__file__).resolve().parents[1] / "tests" / "data" / "gtsp"
 
 
 def _exact(inst: GtspInstance, limit_s: float, strengthen: bool = True) -> GtspSolution:

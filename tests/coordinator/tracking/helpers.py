@@ -5,18 +5,15 @@ from __future__ import annotations
 from pathlib import Path
 
 import numpy as np
-import pytest
 
 from coordinator.tracking.generator import random_instance
 from coordinator.tracking.model import TrackingProblem
 
-SATA = Path(__file__).resolve().parents[3] / ".." / "shared" / "data" / "sata"
+SATA = Path(__file__).resolve().parents[2] / "data" / "sata"
 
 
 def sata_dir() -> Path:
-    """The authors' benchmark folder, or skip the test."""
-    if not (SATA / "t50_results.csv").is_file():
-        pytest.skip("shared SATA benchmark data not present")
+    """The authors' benchmark folder (in the repository, see tests/data/sata/SOURCES.md)."""
     return SATA
 
 
