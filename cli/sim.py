@@ -1,23 +1,30 @@
 """``tandem-sim``: simulated fleets, planners and experiments from one command.
 
-Sub-commands: ``explore`` (a fleet of UGVs exploring a world), and the commands that the
-planner modules register (``watchman``, ``track-solve``, ...).
+Sub-commands: ``explore`` (a fleet of UGVs exploring a world), the planners' commands
+(``watchman``, ``track-solve``, ``inspect``, ``track``) and ``experiment NAME``.
 """
 
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import importlib
-import logging
+import json
 import sys
 from collections.abc import Sequence
 from pathlib import Path
+from typing import Any
 
+from cli.common import (
+    USER_ERRORS,
+    HelpFormatter,
+    check_out_dir,
+    configure_logging,
+    fail,
+    stop_on_signals,
+)
 from coordinator.allocation import ALLOCATORS
-from coordinator.errors import CoordinatorError
-from gridmap.errors import GridMapError
-from protocol.errors import ProtocolError
-from sims.errors import SimError
+from sims.fleet import ExploreScenario
 from sims.worlds import DEFAULT_WORLD
 
 #: Modules with a ``register(subparsers)`` that adds their sub-commands.
@@ -30,79 +37,162 @@ COMMAND_MODULES = (
     "cli.experiment_watchman",
 )
 
+#: ``explore`` flags and the ExploreScenario fields they set.
+_SCENARIO_FLAGS = {
+    "world": "world",
+    "ugv": "ugvs",
+    "allocator": "allocator",
+    "seed": "seed",
+    "max_iterations": "max_iterations",
+    "robot_radius_m": "robot_radius_m",
+    "speed_mps": "speed_mps",
+    "laser_range_m": "laser_range_m",
+    "horizon_m": "horizon_m",
+}
+
 
 def _register_explore(subparsers: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
-    parser = subparsers.add_parser("explore", help="UGVs explore a world")
-    parser.add_argument("--world", default=DEFAULT_WORLD, help="built-in name or map YAML")
-    parser.add_argument("--ugv", type=int, default=3, help="number of UGVs")
-    parser.add_argument("--allocator", choices=sorted(ALLOCATORS), default="nearest")
-    parser.add_argument("--seed", type=int, default=0)
-    parser.add_argument("--max-iterations", type=int, default=500)
-    parser.add_argument("--out", type=Path, default=Path("out"))
+    defaults = ExploreScenario(world=DEFAULT_WORLD)
+    parser = subparsers.add_parser(
+        "explore",
+        help="UGVs explore a world",
+        description="A simulated fleet explores a world; writes summary.json and map.png.",
+        formatter_class=HelpFormatter,
+    )
+    parser.add_argument("--world", default=DEFAULT_WORLD, help="built-in world name or map YAML")
+    parser.add_argument("--ugv", type=int, default=defaults.ugvs, help="number of UGVs")
+    parser.add_argument(
+        "--allocator",
+        choices=sorted(ALLOCATORS),
+        default=defaults.allocator,
+        help="how frontiers are assigned",
+    )
+    parser.add_argument("--seed", type=int, default=defaults.seed, help="seed of the start poses")
+    parser.add_argument(
+        "--max-iterations", type=int, default=defaults.max_iterations, help="stop after this many"
+    )
+    parser.add_argument("--robot-radius-m", type=float, default=defaults.robot_radius_m)
+    parser.add_argument("--speed-mps", type=float, default=defaults.speed_mps)
+    parser.add_argument("--laser-range-m", type=float, default=defaults.laser_range_m)
+    parser.add_argument(
+        "--horizon-m",
+        type=float,
+        default=defaults.horizon_m,
+        help="distance driven per iteration before replanning",
+    )
+    parser.add_argument(
+        "--settings",
+        type=Path,
+        default=None,
+        metavar="FILE.toml",
+        help="an ExploreScenario TOML file; flags given on the command line override it",
+    )
+    parser.add_argument("--out", type=Path, default=Path("out"), help="folder for the results")
+    parser.add_argument(
+        "--save-map",
+        default=None,
+        metavar="PREFIX",
+        help="also write the merged map as map_server PREFIX.yaml + PREFIX.pgm",
+    )
     parser.add_argument(
         "--processes", action="store_true", help="one OS process per vehicle + coordinator"
     )
-    parser.add_argument("--no-progress", action="store_true")
+    parser.add_argument("--no-progress", action="store_true", help="no progress bar")
     parser.set_defaults(func=_run_explore)
 
 
-def _run_explore(args: argparse.Namespace) -> int:
-    import numpy as np
+def _scenario(args: argparse.Namespace, argv: Sequence[str]) -> ExploreScenario:
+    """The scenario: the --settings file (if any), then every flag given explicitly."""
+    if args.settings is None:
+        base = ExploreScenario(world=args.world)
+        given = set(_SCENARIO_FLAGS)
+    else:
+        base = ExploreScenario.from_file(args.settings)
+        given = {dest for dest in _SCENARIO_FLAGS if _flag(dest) in _flags_in(argv)}
+    changes = {_SCENARIO_FLAGS[d]: getattr(args, d) for d in given}
+    return dataclasses.replace(base, **changes)
+
+
+def _flag(dest: str) -> str:
+    return "--" + dest.replace("_", "-")
+
+
+def _flags_in(argv: Sequence[str]) -> set[str]:
+    return {word.split("=", 1)[0] for word in argv if word.startswith("--")}
+
+
+def _run_explore(args: argparse.Namespace, argv: Sequence[str]) -> int:
     from rich.progress import BarColumn, Progress, TextColumn, TimeElapsedColumn
 
-    from coordinator.services.exploration import IterationInfo
-    from gridmap.occupancy import reachable_free
-    from protocol.grid import FREE
-    from sims.fleet import ExploreScenario, run_in_process, run_processes
-    from sims.summary import build_summary, print_table, write_outputs
-    from sims.worlds import load_world
+    from experiments.plots.explore import draw_map
+    from sims.explore import explore
 
-    scenario = ExploreScenario(
-        world=args.world,
-        ugvs=args.ugv,
-        allocator=args.allocator,
-        seed=args.seed,
-        max_iterations=args.max_iterations,
+    scenario = _scenario(args, argv)
+    check_out_dir(args.out)
+    if args.save_map is not None:
+        check_out_dir(Path(args.save_map).parent)
+    stop = stop_on_signals()
+    with Progress(
+        TextColumn("exploring"),
+        BarColumn(),
+        TextColumn("{task.percentage:>5.1f}% floor  it {task.fields[it]}"),
+        TimeElapsedColumn(),
+        disable=args.no_progress or args.processes,
+    ) as bar:
+        task = bar.add_task("explore", total=100.0, it=0)
+
+        def progress(coverage: float, iterations: int) -> None:
+            bar.update(task, completed=100.0 * coverage, it=iterations)
+
+        run = explore(scenario, processes=args.processes, progress=progress, stop=stop)
+    summary = run.summary()
+    summary_path = args.out / "summary.json"
+    summary_path.write_text(json.dumps(summary, indent=2) + "\n")
+    map_path = draw_map(run.result, summary, args.out / "map.png")
+    _print_table(summary)
+    written = [str(summary_path), str(map_path)]
+    if args.save_map is not None:
+        from gridmap.map_server import save_map
+        from gridmap.occupancy import OccupancyMap
+
+        merged = OccupancyMap(geometry=run.result.geometry, cells=run.result.cells)
+        written += [str(p) for p in save_map(merged, args.save_map)]
+    if stop.is_set():
+        print("stopped by a signal: the results so far are written", file=sys.stderr)
+    print("wrote " + ", ".join(written))
+    return 0 if run.result.completed else 1
+
+
+def _print_table(summary: dict[str, Any]) -> None:
+    from rich.console import Console
+    from rich.table import Table
+
+    table = Table(title=f"tandem explore — {summary['world']} (seed {summary['seed']})")
+    table.add_column("agent")
+    table.add_column("kind")
+    table.add_column("distance [m]", justify="right")
+    for agent in summary["agents"]:
+        table.add_row(agent["id"], agent["kind"], f"{agent['distance_m']:.2f}")
+    table.add_section()
+    table.add_row("total", "", f"{summary['total_distance_m']:.2f}")
+    console = Console()
+    console.print(table)
+    it = summary["iteration_time_s"]
+    console.print(
+        f"completed: {summary['completed']}  iterations: {summary['iterations']}  "
+        f"floor coverage: {summary['coverage']['floor']:.1%}  "
+        f"iteration median/p95: {it['median'] * 1e3:.1f}/{it['p95'] * 1e3:.1f} ms  "
+        f"wall: {summary['wall_time_s']:.1f} s"
     )
-    truth = load_world(args.world)
-    if args.processes:
-        result = run_processes(scenario)
-    else:
-        from sims.fleet import resolve_starts
-
-        starts = resolve_starts(scenario, truth)
-        reachable = reachable_free(truth, [truth.geometry.world_to_cell(*s) for s in starts])
-        total = max(int(reachable.sum()), 1)
-        with Progress(
-            TextColumn("exploring"),
-            BarColumn(),
-            TextColumn("{task.percentage:>5.1f}% floor  it {task.fields[it]}"),
-            TimeElapsedColumn(),
-            disable=args.no_progress,
-        ) as bar:
-            task = bar.add_task("explore", total=100.0, it=0)
-
-            def progress(info: IterationInfo) -> None:
-                known = info.known_cells
-                if info.cells is not None:
-                    known = int(np.count_nonzero((info.cells == FREE) & reachable))
-                bar.update(task, completed=100.0 * min(known / total, 1.0), it=info.iteration + 1)
-
-            result = run_in_process(scenario, progress=progress)
-    summary = build_summary(
-        result, truth, world=args.world, seed=args.seed, allocator=args.allocator
-    )
-    summary_path, map_path = write_outputs(summary, result, args.out)
-    print_table(summary)
-    print(f"wrote {summary_path} and {map_path}")
-    return 0 if result.completed else 1
 
 
 def build_parser() -> argparse.ArgumentParser:
     """The full ``tandem-sim`` parser."""
-    parser = argparse.ArgumentParser(prog="tandem-sim", description=__doc__)
-    parser.add_argument("-v", "--verbose", action="store_true")
-    subparsers = parser.add_subparsers(dest="command", required=True)
+    parser = argparse.ArgumentParser(
+        prog="tandem-sim", description=__doc__, formatter_class=HelpFormatter
+    )
+    parser.add_argument("-v", "--verbose", action="store_true", help="log progress (INFO)")
+    subparsers = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
     _register_explore(subparsers)
     for name in COMMAND_MODULES:
         importlib.import_module(name).register(subparsers)
@@ -123,17 +213,19 @@ def _route_experiment(argv: Sequence[str]) -> list[str]:
 
 def main(argv: Sequence[str] | None = None) -> int:
     """Entry point of ``tandem-sim``."""
+    words = list(sys.argv[1:] if argv is None else argv)
     parser = build_parser()
-    args = parser.parse_args(_route_experiment(sys.argv[1:] if argv is None else argv))
-    logging.basicConfig(
-        level=logging.INFO if args.verbose else logging.WARNING,
-        format="%(asctime)s %(name)s %(message)s",
-    )
+    args = parser.parse_args(_route_experiment(words))
+    configure_logging(args.verbose)
     try:
+        if args.func is _run_explore:
+            explored: int = _run_explore(args, words)
+            return explored
         code: int = args.func(args)
-    except (SimError, CoordinatorError, ProtocolError, GridMapError) as exc:
-        print(f"tandem-sim: {exc}", file=sys.stderr)
-        return 2
+    except USER_ERRORS as exc:
+        return fail("tandem-sim", exc)
+    except KeyboardInterrupt:
+        return fail("tandem-sim", "interrupted")
     return code
 
 

@@ -12,11 +12,11 @@ from __future__ import annotations
 
 import logging
 import math
-import socket
 import subprocess
 import sys
 import tempfile
 import threading
+import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -37,6 +37,7 @@ from gridmap.occupancy import OccupancyMap
 from gridmap.planning import GridPathPlanner, traversable
 from protocol.bus import Bus, BusConfig
 from protocol.config import load_config
+from sims.endpoints import free_loopback_endpoint
 from sims.errors import SimError
 from sims.laser import LaserConfig
 from sims.vehicle import SimLaser, SimVehicle
@@ -144,14 +145,6 @@ def resolve_starts(scenario: ExploreScenario, truth: OccupancyMap) -> list[tuple
     return choose_starts(truth, scenario.ugvs, radius_m=scenario.robot_radius_m, rng=rng)
 
 
-def free_endpoint() -> str:
-    """A loopback TCP endpoint on a port that was free a moment ago."""
-    with socket.socket() as probe:
-        probe.bind(("127.0.0.1", 0))
-        port = probe.getsockname()[1]
-    return f"tcp/127.0.0.1:{port}"
-
-
 def _coordinator_config(scenario: ExploreScenario) -> CoordinatorConfig:
     return CoordinatorConfig(
         fleet=scenario.fleet,
@@ -167,6 +160,7 @@ def run_in_process(
     *,
     progress: Callable[[IterationInfo], None] | None = None,
     endpoint: str | None = None,
+    stop: threading.Event | None = None,
 ) -> RunResult:
     """Run the scenario with a router and N client sessions in this process.
 
@@ -174,16 +168,18 @@ def run_in_process(
         scenario: what to run.
         progress: called after every iteration (on the coordinator's thread).
         endpoint: where the router listens (default: a free loopback port).
+        stop: set it (from a signal handler, say) to end the run after the current
+            iteration; the result then holds everything mapped so far.
     """
     truth = load_world(scenario.world)
     starts = resolve_starts(scenario, truth)
-    endpoint = endpoint or free_endpoint()
+    endpoint = endpoint or free_loopback_endpoint()
     laser = LaserConfig(
         range_m=scenario.laser_range_m,
         angular_resolution_rad=math.radians(scenario.laser_resolution_deg),
     )
     errors: list[BaseException] = []
-    stop = threading.Event()
+    stop = stop if stop is not None else threading.Event()
 
     def agent_main(agent_id: str, start: tuple[float, float]) -> None:
         try:
@@ -259,8 +255,8 @@ def agent_argv(
         scenario.fleet,
         "--world",
         scenario.world,
-        "--start",
-        f"{start[0]!r},{start[1]!r}",
+        # One word with "=": a negative X would otherwise read as an option.
+        f"--start={start[0]!r},{start[1]!r}",
         "--speed-mps",
         repr(scenario.speed_mps),
         "--robot-radius-m",
@@ -307,11 +303,17 @@ def coordinator_argv(scenario: ExploreScenario, endpoint: str, result_path: Path
     ]
 
 
-def run_processes(scenario: ExploreScenario, *, timeout_s: float = 600.0) -> RunResult:
-    """Run the scenario as one coordinator process plus one process per vehicle."""
+def run_processes(
+    scenario: ExploreScenario, *, timeout_s: float = 600.0, stop: threading.Event | None = None
+) -> RunResult:
+    """Run the scenario as one coordinator process plus one process per vehicle.
+
+    ``stop`` (set by a signal handler, say) sends SIGTERM to every process: the coordinator
+    ends the run after the current iteration and writes what it has, the agents leave.
+    """
     truth = load_world(scenario.world)
     starts = resolve_starts(scenario, truth)
-    endpoint = free_endpoint()
+    endpoint = free_loopback_endpoint()
     with tempfile.TemporaryDirectory(prefix="tandem-run-") as tmp:
         result_path = Path(tmp) / "result.npz"
         procs = [subprocess.Popen(coordinator_argv(scenario, endpoint, result_path))]
@@ -320,7 +322,7 @@ def run_processes(scenario: ExploreScenario, *, timeout_s: float = 600.0) -> Run
             for a, s in zip(scenario.agent_ids, starts, strict=True)
         ]
         try:
-            code = procs[0].wait(timeout=timeout_s)
+            code = _wait_for(procs[0], timeout_s, stop, procs)
             for proc in procs[1:]:
                 proc.wait(timeout=15)
         except subprocess.TimeoutExpired as exc:
@@ -333,3 +335,25 @@ def run_processes(scenario: ExploreScenario, *, timeout_s: float = 600.0) -> Run
         if not result_path.exists():
             raise FleetError(f"the coordinator exited with {code} and wrote no result")
         return load_result(result_path)
+
+
+def _wait_for(
+    proc: subprocess.Popen[bytes],
+    timeout_s: float,
+    stop: threading.Event | None,
+    everyone: list[subprocess.Popen[bytes]],
+) -> int:
+    """Wait for ``proc``; on ``stop``, SIGTERM every process once and keep waiting."""
+    deadline = time.monotonic() + timeout_s
+    signalled = False
+    while True:
+        try:
+            return proc.wait(timeout=0.1)
+        except subprocess.TimeoutExpired:
+            if time.monotonic() > deadline:
+                raise
+        if stop is not None and stop.is_set() and not signalled:
+            signalled = True
+            for other in everyone:
+                if other.poll() is None:
+                    other.terminate()

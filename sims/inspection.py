@@ -27,8 +27,8 @@ from coordinator.watchman import InspectionProblem, Viewpoint, WatchmanPlan
 from coordinator.watchman.problem import sees
 from protocol.bus import Bus, BusConfig
 from protocol.messages import Route
+from sims.endpoints import free_loopback_endpoint
 from sims.errors import SimError
-from sims.fleet import free_endpoint
 from sims.vehicle import SimVehicle
 
 
@@ -101,7 +101,7 @@ def execute_plan(
     """Fly/drive the plan with one simulated robot per tour, in this process."""
     routes = routes_from_plan(problem, plan)
     robot_index = {agent: i for i, agent in enumerate(routes)}
-    endpoint = free_endpoint()
+    endpoint = free_loopback_endpoint()
     errors: list[BaseException] = []
     stop = threading.Event()
 

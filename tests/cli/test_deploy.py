@@ -11,7 +11,8 @@ from pathlib import Path
 import pytest
 
 from coordinator.services.result_io import load_result
-from sims.fleet import ExploreScenario, agent_argv, coordinator_argv, free_endpoint
+from sims.endpoints import free_loopback_endpoint
+from sims.fleet import ExploreScenario, agent_argv, coordinator_argv
 from tests.sims.small_world import write_two_rooms
 
 
@@ -28,7 +29,7 @@ def test_exploration_through_a_standalone_router(tmp_path: Path) -> None:
     stops cleanly on SIGTERM."""
     world = str(write_two_rooms(tmp_path))
     scenario = ExploreScenario(world=world, ugvs=2, starts=((1.0, 1.5), (1.0, 2.2)))
-    endpoint = free_endpoint()
+    endpoint = free_loopback_endpoint()
     result_path = tmp_path / "result.npz"
     router = subprocess.Popen([sys.executable, "-m", "cli.router", "-l", endpoint])
     procs: list[subprocess.Popen[bytes]] = []

@@ -20,14 +20,8 @@ from protocol import codec
 from protocol.bus import Bus, BusConfig, Inbox
 from protocol.grid import GridGeometry
 from protocol.messages import AgentStatus, CoordStatus, MapDelta, Report
-from sims.fleet import (
-    ExploreScenario,
-    agent_argv,
-    coordinator_argv,
-    free_endpoint,
-    resolve_starts,
-    run_in_process,
-)
+from sims.endpoints import free_loopback_endpoint
+from sims.fleet import ExploreScenario, agent_argv, coordinator_argv, resolve_starts, run_in_process
 from sims.worlds import load_world
 
 
@@ -114,7 +108,7 @@ def test_bad_messages_are_counted_and_change_nothing(tmp_path: Path) -> None:
     scenario = ExploreScenario(world="room_with_corner", ugvs=2, seed=5)
     clean = run_in_process(scenario)
     geometry = load_world(scenario.world).geometry
-    endpoint = free_endpoint()
+    endpoint = free_loopback_endpoint()
     go, sent = threading.Event(), threading.Event()
 
     def publish() -> None:
@@ -155,7 +149,7 @@ def test_killed_agent_is_dropped_and_a_restart_rejoins(tmp_path: Path) -> None:
     same id restarted rejoins; the final map holds every cell it mapped before dying."""
     scenario = ExploreScenario(world="room_with_corner", ugvs=2, seed=2, fleet="faults")
     starts = resolve_starts(scenario, load_world(scenario.world))
-    endpoint = free_endpoint()
+    endpoint = free_loopback_endpoint()
     result_path = tmp_path / "result.npz"
     coordinator = subprocess.Popen(coordinator_argv(scenario, endpoint, result_path))
     agents = {
@@ -228,7 +222,7 @@ def test_hung_agent_is_dropped_after_its_lease(tmp_path: Path) -> None:
     run completes without it."""
     scenario = ExploreScenario(world="room_with_corner", ugvs=2, seed=4, fleet="hung")
     starts = resolve_starts(scenario, load_world(scenario.world))
-    endpoint = free_endpoint()
+    endpoint = free_loopback_endpoint()
     result_path = tmp_path / "result.npz"
     procs = [subprocess.Popen(coordinator_argv(scenario, endpoint, result_path))]
     procs += [

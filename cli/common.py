@@ -1,0 +1,131 @@
+"""What every tandem command shares: one error style, help format, map loading, signals.
+
+User errors (a bad flag value, a missing file, a map that cannot be read, a fleet that did not
+start) print ``prog: error: ...`` on stderr and exit 2, with no traceback, as argparse itself
+does; Ctrl-C and SIGTERM set a stop event that every waiting loop checks.
+"""
+
+from __future__ import annotations
+
+import argparse
+import logging
+import math
+import signal
+import sys
+import threading
+from pathlib import Path
+from types import FrameType
+
+from agents.errors import AgentError
+from coordinator.errors import CoordinatorError
+from experiments.errors import ExperimentError
+from gridmap.errors import GridMapError
+from gridmap.map_server import load_map
+from gridmap.occupancy import OccupancyMap
+from protocol.errors import ProtocolError
+from sims.errors import SimError
+
+__all__ = [
+    "USER_ERRORS",
+    "CliError",
+    "HelpFormatter",
+    "check_out_dir",
+    "configure_logging",
+    "fail",
+    "is_map_path",
+    "load_occupancy",
+    "parse_xy",
+    "stop_on_signals",
+]
+
+
+class CliError(Exception):
+    """A command-line value that is well formed but cannot be used (an unwritable folder)."""
+
+
+#: Every package's root error: what a command reports as a user error (exit 2).
+USER_ERRORS: tuple[type[Exception], ...] = (
+    CliError,
+    ProtocolError,
+    GridMapError,
+    AgentError,
+    CoordinatorError,
+    SimError,
+    ExperimentError,
+)
+
+
+class HelpFormatter(argparse.ArgumentDefaultsHelpFormatter):
+    """Help that shows every flag's default (STYLE.md "CLIs")."""
+
+
+def fail(prog: str, exc: BaseException | str) -> int:
+    """Report a user error the argparse way (``prog: error: ...`` on stderr); returns 2."""
+    print(f"{prog}: error: {exc}", file=sys.stderr)
+    return 2
+
+
+def configure_logging(verbose: bool = False, *, default: int = logging.WARNING) -> None:
+    """Log to stderr: INFO with ``--verbose``, else ``default``."""
+    logging.basicConfig(
+        level=logging.INFO if verbose else default,
+        format="%(asctime)s %(name)s %(message)s",
+        stream=sys.stderr,
+    )
+
+
+def stop_on_signals() -> threading.Event:
+    """An event set by SIGINT or SIGTERM (the first one; a second SIGINT interrupts)."""
+    stop = threading.Event()
+
+    def handler(signum: int, frame: FrameType | None) -> None:
+        if stop.is_set() and signum == signal.SIGINT:
+            raise KeyboardInterrupt
+        stop.set()
+
+    signal.signal(signal.SIGINT, handler)
+    signal.signal(signal.SIGTERM, handler)
+    return stop
+
+
+def is_map_path(name_or_yaml: str) -> bool:
+    """Whether ``--world`` names a map YAML file rather than a built-in world."""
+    return name_or_yaml.endswith((".yaml", ".yml")) or Path(name_or_yaml).is_file()
+
+
+def load_occupancy(name_or_yaml: str) -> OccupancyMap:
+    """A map YAML through gridmap alone, or a built-in world (which imports the simulator)."""
+    if is_map_path(name_or_yaml):
+        return load_map(name_or_yaml)
+    from sims.worlds import load_world
+
+    return load_world(name_or_yaml)
+
+
+def check_out_dir(path: Path) -> None:
+    """Fail now, not after a long run, if results cannot be written under ``path``.
+
+    Raises:
+        CliError: ``path`` is an existing file, or the folder cannot be created or written.
+    """
+    if path.exists() and not path.is_dir():
+        raise CliError(f"--out {path} is a file, not a folder")
+    try:
+        path.mkdir(parents=True, exist_ok=True)
+        probe = path / ".tandem-write-check"
+        probe.write_bytes(b"")
+        probe.unlink()
+    except OSError as exc:
+        raise CliError(f"cannot write results under --out {path}: {exc.strerror}") from exc
+
+
+def parse_xy(text: str) -> tuple[float, float]:
+    """Parse ``X,Y`` in metres (argparse ``type``)."""
+    try:
+        x_text, y_text = text.split(",")
+        x, y = float(x_text), float(y_text)
+    except ValueError as exc:
+        raise argparse.ArgumentTypeError(f"expected X,Y in metres, got {text!r}") from exc
+    if not (math.isfinite(x) and math.isfinite(y)):
+        raise argparse.ArgumentTypeError(f"X,Y must be finite numbers, got {text!r}")
+    return x, y

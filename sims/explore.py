@@ -1,0 +1,75 @@
+"""One exploration run as a library call: scenario in, result and summary out.
+
+The command ``tandem-sim explore`` and the experiments call :func:`explore`; it runs the
+scenario in one process (a router session and the agents' client sessions on threads) or as
+one OS process per vehicle, and measures floor coverage against the world's ground truth.
+"""
+
+from __future__ import annotations
+
+import threading
+from collections.abc import Callable
+from dataclasses import dataclass
+from typing import Any
+
+from coordinator.services.exploration import IterationInfo, RunResult
+from gridmap.occupancy import OccupancyMap
+from sims.fleet import ExploreScenario, resolve_starts, run_in_process, run_processes
+from sims.summary import FloorCoverage, build_summary
+from sims.worlds import load_world
+
+__all__ = ["ExploreRun", "Progress", "explore"]
+
+#: Called after every iteration with (floor coverage in [0, 1], iterations done).
+Progress = Callable[[float, int], None]
+
+
+@dataclass(frozen=True, slots=True, kw_only=True)
+class ExploreRun:
+    """A finished (or stopped) exploration with the ground truth it is measured against."""
+
+    scenario: ExploreScenario
+    result: RunResult
+    truth: OccupancyMap
+
+    def summary(self) -> dict[str, Any]:
+        """The summary.json document."""
+        return build_summary(
+            self.result,
+            self.truth,
+            world=self.scenario.world,
+            seed=self.scenario.seed,
+            allocator=self.scenario.allocator,
+        )
+
+
+def explore(
+    scenario: ExploreScenario,
+    *,
+    processes: bool = False,
+    progress: Progress | None = None,
+    stop: threading.Event | None = None,
+) -> ExploreRun:
+    """Run ``scenario``; ``progress`` sees each iteration of an in-process run.
+
+    Setting ``stop`` ends the run early; the result then holds what was mapped so far.
+
+    Raises:
+        SimError: the world or the scenario is invalid, or the fleet failed.
+        GridMapError: the map cannot be read.
+    """
+    truth = load_world(scenario.world)
+    if processes:
+        result = run_processes(scenario, stop=stop)
+        return ExploreRun(scenario=scenario, result=result, truth=truth)
+    on_iteration: Callable[[IterationInfo], None] | None = None
+    if progress is not None:
+        meter = FloorCoverage(truth, resolve_starts(scenario, truth))
+        report = progress
+
+        def on_iteration(info: IterationInfo) -> None:
+            if info.cells is not None:
+                report(meter.of(info.cells), info.iteration + 1)
+
+    result = run_in_process(scenario, progress=on_iteration, stop=stop)
+    return ExploreRun(scenario=scenario, result=result, truth=truth)
