@@ -13,6 +13,7 @@ import math
 import signal
 import sys
 import threading
+from collections.abc import Sequence
 from pathlib import Path
 from types import FrameType
 
@@ -32,6 +33,7 @@ __all__ = [
     "check_out_dir",
     "configure_logging",
     "fail",
+    "flags_given",
     "is_map_path",
     "load_occupancy",
     "parse_xy",
@@ -55,8 +57,8 @@ USER_ERRORS: tuple[type[Exception], ...] = (
 )
 
 
-class HelpFormatter(argparse.ArgumentDefaultsHelpFormatter):
-    """Help that shows every flag's default (STYLE.md "CLIs")."""
+class HelpFormatter(argparse.ArgumentDefaultsHelpFormatter, argparse.RawDescriptionHelpFormatter):
+    """Help that shows every flag's default (STYLE.md "CLIs") and keeps examples as written."""
 
 
 def fail(prog: str, exc: BaseException | str) -> int:
@@ -86,6 +88,18 @@ def stop_on_signals() -> threading.Event:
     signal.signal(signal.SIGINT, handler)
     signal.signal(signal.SIGTERM, handler)
     return stop
+
+
+def flags_given(argv: Sequence[str]) -> set[str]:
+    """Destinations of the long flags in ``argv`` (``--max-iterations`` -> ``max_iterations``).
+
+    Used to let a ``--settings`` file supply values that the command line does not override.
+    """
+    return {
+        word[2:].split("=", 1)[0].replace("-", "_")
+        for word in argv
+        if word.startswith("--") and len(word) > 2
+    }
 
 
 def is_map_path(name_or_yaml: str) -> bool:

@@ -4,69 +4,137 @@ Example::
 
     tandem-coordinator --world room_with_corner --expect 3 -l tcp/0.0.0.0:7447
 
-A composition root: ``--world`` reads the map geometry through ``sims``.
+``--world`` takes a map_server YAML (read through gridmap, no simulator needed) or the name
+of a built-in world.
 """
 
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import logging
-import signal
-import threading
 import time
 from collections.abc import Sequence
+from pathlib import Path
 
+from cli.common import (
+    USER_ERRORS,
+    HelpFormatter,
+    configure_logging,
+    fail,
+    flags_given,
+    load_occupancy,
+    stop_on_signals,
+)
 from coordinator.allocation import ALLOCATORS, make_allocator
-from coordinator.errors import CoordinatorError
-from coordinator.exploration import ExplorationConfig
 from coordinator.services.exploration import CoordinatorConfig, ExplorationCoordinator
 from coordinator.services.result_io import save_result
-from gridmap.errors import GridMapError
 from protocol.bus import Bus, add_bus_arguments, bus_config_from_args
-from protocol.errors import ProtocolError
 
+DESCRIPTION = """\
+Run the exploration coordinator of one fleet: fuse the agents' maps, assign frontiers,
+iterate until nothing reachable is left. It opens a Zenoh router session by default.
+
+example:
+  tandem-coordinator --world room_with_corner --expect 2 -l tcp/0.0.0.0:7447
+
+--world takes a map_server YAML (read without the simulator) or a built-in world name."""
 DEFAULT_LISTEN = "tcp/0.0.0.0:7447"
+DEFAULT_WORLD = "room_with_corner"
+PROG = "tandem-coordinator"
+_DEFAULTS = CoordinatorConfig()
+#: Flags that set CoordinatorConfig fields (``--settings`` gives the rest).
+_CONFIG_FLAGS = {
+    "fleet": "fleet",
+    "expect": "expected_agents",
+    "max_iterations": "max_iterations",
+    "join_timeout_s": "join_timeout_s",
+    "report_timeout_s": "report_timeout_s",
+}
 
 
 def build_parser() -> argparse.ArgumentParser:
     """The command line of ``tandem-coordinator``."""
-    parser = argparse.ArgumentParser(prog="tandem-coordinator", description=__doc__)
-    parser.add_argument("--fleet", default="default")
-    parser.add_argument("--world", default=None, help="built-in world name or map YAML")
-    parser.add_argument("--expect", type=int, default=1, help="agents to wait for")
-    parser.add_argument("--allocator", choices=sorted(ALLOCATORS), default="nearest")
-    parser.add_argument("--max-iterations", type=int, default=1000)
-    parser.add_argument("--robot-radius-m", type=float, default=0.2)
-    parser.add_argument("--join-timeout-s", type=float, default=60.0)
-    parser.add_argument("--report-timeout-s", type=float, default=30.0)
+    parser = argparse.ArgumentParser(
+        prog=PROG, description=DESCRIPTION, formatter_class=HelpFormatter
+    )
+    parser.add_argument("--fleet", default=_DEFAULTS.fleet, help="fleet name (one key chunk)")
+    parser.add_argument("--world", default=DEFAULT_WORLD, help="map YAML or built-in world name")
+    parser.add_argument(
+        "--expect", type=int, default=_DEFAULTS.expected_agents, help="agents to wait for"
+    )
+    parser.add_argument(
+        "--allocator",
+        choices=sorted(ALLOCATORS),
+        default="nearest",
+        help="how frontiers are assigned",
+    )
+    parser.add_argument(
+        "--max-iterations", type=int, default=_DEFAULTS.max_iterations, help="stop after this many"
+    )
+    parser.add_argument(
+        "--robot-radius-m",
+        type=float,
+        default=_DEFAULTS.exploration.robot_radius_m,
+        help="radius the path costs are planned for",
+    )
+    parser.add_argument(
+        "--join-timeout-s",
+        type=float,
+        default=_DEFAULTS.join_timeout_s,
+        help="how long to wait for the expected agents",
+    )
+    parser.add_argument(
+        "--report-timeout-s",
+        type=float,
+        default=_DEFAULTS.report_timeout_s,
+        help="how long to wait for an iteration's reports",
+    )
+    parser.add_argument(
+        "--settings",
+        type=Path,
+        default=None,
+        metavar="FILE.toml",
+        help="a CoordinatorConfig TOML file; flags given on the command line override it",
+    )
     parser.add_argument("--result", default=None, help="write the run result (.npz) here")
     add_bus_arguments(parser, default_mode="router")
     return parser
 
 
-def main(argv: Sequence[str] | None = None) -> int:
-    """Run one exploration; exit 0 when it completed, 1 when it stopped early."""
-    from sims.worlds import DEFAULT_WORLD, load_world
+def _config(args: argparse.Namespace, argv: Sequence[str]) -> CoordinatorConfig:
+    given = flags_given(argv)
+    base = (
+        CoordinatorConfig() if args.settings is None else CoordinatorConfig.from_file(args.settings)
+    )
+    changes = {
+        field: getattr(args, dest)
+        for dest, field in _CONFIG_FLAGS.items()
+        if args.settings is None or dest in given
+    }
+    if args.settings is None or "robot_radius_m" in given:
+        changes["exploration"] = dataclasses.replace(
+            base.exploration, robot_radius_m=args.robot_radius_m
+        )
+    # A process identity, not simulation logic: a restarted coordinator is a new epoch.
+    changes["epoch"] = time.time_ns() // 1000
+    return dataclasses.replace(base, **changes)
 
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Run one exploration; exit 0 when it completed, 1 when it stopped early, 2 on errors."""
+    import sys
+
+    words = list(sys.argv[1:] if argv is None else argv)
     parser = build_parser()
-    args = parser.parse_args(argv)
-    logging.basicConfig(level=logging.INFO, format="%(asctime)s %(name)s %(message)s")
+    args = parser.parse_args(words)
+    configure_logging(default=logging.INFO)
     if not args.listen and args.mode == "router":
         args.listen = [DEFAULT_LISTEN]
-    stop = threading.Event()
-    signal.signal(signal.SIGINT, lambda *_: stop.set())
-    signal.signal(signal.SIGTERM, lambda *_: stop.set())
+    stop = stop_on_signals()
     try:
-        geometry = load_world(args.world or DEFAULT_WORLD).geometry
-        config = CoordinatorConfig(
-            fleet=args.fleet,
-            expected_agents=args.expect,
-            max_iterations=args.max_iterations,
-            join_timeout_s=args.join_timeout_s,
-            report_timeout_s=args.report_timeout_s,
-            exploration=ExplorationConfig(robot_radius_m=args.robot_radius_m),
-            epoch=time.time_ns() // 1000,  # a process identity, not simulation logic
-        )
+        geometry = load_occupancy(args.world).geometry
+        config = _config(args, words)
         with Bus(bus_config_from_args(args)) as bus:
             coordinator = ExplorationCoordinator(
                 bus, config, geometry, make_allocator(args.allocator)
@@ -74,13 +142,13 @@ def main(argv: Sequence[str] | None = None) -> int:
             result = coordinator.run(stop)
         if args.result:
             save_result(result, args.result)
-        logging.getLogger("tandem-coordinator").info(
+        logging.getLogger(PROG).info(
             "run %s after %d iterations",
             "completed" if result.completed else "stopped",
             result.iterations,
         )
-    except (ProtocolError, CoordinatorError, GridMapError) as exc:
-        parser.exit(2, f"tandem-coordinator: {exc}\n")
+    except USER_ERRORS as exc:
+        return fail(PROG, exc)
     return 0 if result.completed else 1
 
 

@@ -5,37 +5,48 @@ from __future__ import annotations
 
 import argparse
 import logging
-import signal
-import threading
 from collections.abc import Sequence
 
+from cli.common import USER_ERRORS, HelpFormatter, configure_logging, fail, stop_on_signals
 from protocol.bus import Bus, add_bus_arguments, bus_config_from_args
-from protocol.errors import ProtocolError
 from protocol.keys import alive_key
 
+DESCRIPTION = """\
+Run a standalone Zenoh router for a fleet: vehicles keep talking to each other through it
+while a coordinator restarts.
+
+example:
+  tandem-router -l tcp/0.0.0.0:7447"""
 DEFAULT_LISTEN = "tcp/0.0.0.0:7447"
+PROG = "tandem-router"
+
+
+def build_parser() -> argparse.ArgumentParser:
+    """The command line of ``tandem-router``."""
+    parser = argparse.ArgumentParser(
+        prog=PROG, description=DESCRIPTION, formatter_class=HelpFormatter
+    )
+    add_bus_arguments(parser, default_mode="router")
+    parser.add_argument("--fleet", default="default", help="fleet name (one key chunk)")
+    parser.add_argument("--id", default="router", help="name of this router's liveliness token")
+    return parser
 
 
 def main(argv: Sequence[str] | None = None) -> int:
     """Run a router until SIGINT or SIGTERM."""
-    parser = argparse.ArgumentParser(prog="tandem-router", description=__doc__)
-    add_bus_arguments(parser, default_mode="router")
-    parser.add_argument("--fleet", default="default")
-    parser.add_argument("--id", default="router", help="name of this router's liveliness token")
-    args = parser.parse_args(argv)
-    logging.basicConfig(level=logging.INFO, format="%(asctime)s %(name)s %(message)s")
-    if not args.listen:
+    args = build_parser().parse_args(argv)
+    configure_logging(default=logging.INFO)
+    if not args.listen and args.mode == "router":
         args.listen = [DEFAULT_LISTEN]
-    stop = threading.Event()
-    signal.signal(signal.SIGINT, lambda *_: stop.set())
-    signal.signal(signal.SIGTERM, lambda *_: stop.set())
+    stop = stop_on_signals()
     try:
         with Bus(bus_config_from_args(args)) as bus:
             bus.declare_token(alive_key(args.fleet, "router", args.id, bus.zid))
-            logging.getLogger("tandem-router").info("listening on %s", ", ".join(args.listen))
+            where = ", ".join(args.listen) if args.listen else ", ".join(args.connect)
+            logging.getLogger(PROG).info("%s session up (%s)", args.mode, where or "no endpoint")
             stop.wait()
-    except ProtocolError as exc:
-        parser.exit(2, f"tandem-router: {exc}\n")
+    except USER_ERRORS as exc:
+        return fail(PROG, exc)
     return 0
 
 

@@ -21,6 +21,7 @@ from cli.common import (
     check_out_dir,
     configure_logging,
     fail,
+    flags_given,
     stop_on_signals,
 )
 from coordinator.allocation import ALLOCATORS
@@ -108,17 +109,9 @@ def _scenario(args: argparse.Namespace, argv: Sequence[str]) -> ExploreScenario:
         given = set(_SCENARIO_FLAGS)
     else:
         base = ExploreScenario.from_file(args.settings)
-        given = {dest for dest in _SCENARIO_FLAGS if _flag(dest) in _flags_in(argv)}
+        given = flags_given(argv) & set(_SCENARIO_FLAGS)
     changes = {_SCENARIO_FLAGS[d]: getattr(args, d) for d in given}
     return dataclasses.replace(base, **changes)
-
-
-def _flag(dest: str) -> str:
-    return "--" + dest.replace("_", "-")
-
-
-def _flags_in(argv: Sequence[str]) -> set[str]:
-    return {word.split("=", 1)[0] for word in argv if word.startswith("--")}
 
 
 def _run_explore(args: argparse.Namespace, argv: Sequence[str]) -> int:
