@@ -30,6 +30,9 @@ __all__ = [
     "USER_ERRORS",
     "CliError",
     "HelpFormatter",
+    "ListWorlds",
+    "StopSignal",
+    "add_version",
     "check_out_dir",
     "configure_logging",
     "fail",
@@ -38,6 +41,7 @@ __all__ = [
     "load_occupancy",
     "parse_xy",
     "stop_on_signals",
+    "tandem_version",
 ]
 
 
@@ -76,18 +80,76 @@ def configure_logging(verbose: bool = False, *, default: int = logging.WARNING) 
     )
 
 
-def stop_on_signals() -> threading.Event:
-    """An event set by SIGINT or SIGTERM (the first one; a second SIGINT interrupts)."""
-    stop = threading.Event()
+class StopSignal(threading.Event):
+    """A stop event that remembers the signal that set it."""
+
+    def __init__(self) -> None:
+        super().__init__()
+        self.signum: int | None = None
+
+    @property
+    def by_signal(self) -> bool:
+        """Whether a signal (not the program itself) set the event."""
+        return self.signum is not None
+
+    @property
+    def exit_code(self) -> int:
+        """The shell's code for death by the signal: 128 + its number (130 SIGINT, 143 SIGTERM)."""
+        return 128 + (self.signum or 0)
+
+    @property
+    def name(self) -> str:
+        """The signal's name, e.g. ``SIGINT`` (empty when no signal arrived)."""
+        return signal.Signals(self.signum).name if self.signum else ""
+
+
+def stop_on_signals() -> StopSignal:
+    """An event set by SIGINT or SIGTERM (the first one; a second SIGINT interrupts at once)."""
+    stop = StopSignal()
 
     def handler(signum: int, frame: FrameType | None) -> None:
         if stop.is_set() and signum == signal.SIGINT:
             raise KeyboardInterrupt
+        stop.signum = signum
         stop.set()
 
     signal.signal(signal.SIGINT, handler)
     signal.signal(signal.SIGTERM, handler)
     return stop
+
+
+def add_version(parser: argparse.ArgumentParser) -> None:
+    """``--version``: the installed tandem distribution's version."""
+    parser.add_argument("--version", action="version", version=f"%(prog)s {tandem_version()}")
+
+
+def tandem_version() -> str:
+    """The version of the installed ``tandem`` distribution ("unknown" when not installed)."""
+    from importlib.metadata import PackageNotFoundError, version
+
+    try:
+        return version("tandem")
+    except PackageNotFoundError:
+        return "unknown"
+
+
+class ListWorlds(argparse.Action):
+    """``--list-worlds``: print the built-in worlds, one a line, and exit."""
+
+    def __init__(self, option_strings: Sequence[str], dest: str, **kwargs: object) -> None:
+        super().__init__(option_strings, dest, nargs=0, help="print the built-in worlds and exit")
+
+    def __call__(
+        self,
+        parser: argparse.ArgumentParser,
+        namespace: argparse.Namespace,
+        values: object,
+        option_string: str | None = None,
+    ) -> None:
+        from sims.worlds import world_names
+
+        print("\n".join(world_names()))
+        parser.exit(0)
 
 
 def flags_given(argv: Sequence[str]) -> set[str]:

@@ -20,6 +20,8 @@ from pathlib import Path
 from cli.common import (
     USER_ERRORS,
     HelpFormatter,
+    ListWorlds,
+    add_version,
     configure_logging,
     fail,
     flags_given,
@@ -98,6 +100,8 @@ def build_parser() -> argparse.ArgumentParser:
         help="a CoordinatorConfig TOML file; flags given on the command line override it",
     )
     parser.add_argument("--result", default=None, help="write the run result (.npz) here")
+    parser.add_argument("--list-worlds", action=ListWorlds)
+    add_version(parser)
     add_bus_arguments(parser, default_mode="router")
     return parser
 
@@ -149,6 +153,8 @@ def main(argv: Sequence[str] | None = None) -> int:
         )
     except USER_ERRORS as exc:
         return fail(PROG, exc)
+    if stop.by_signal:
+        return stop.exit_code
     return 0 if result.completed else 1
 
 

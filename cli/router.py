@@ -7,7 +7,14 @@ import argparse
 import logging
 from collections.abc import Sequence
 
-from cli.common import USER_ERRORS, HelpFormatter, configure_logging, fail, stop_on_signals
+from cli.common import (
+    USER_ERRORS,
+    HelpFormatter,
+    add_version,
+    configure_logging,
+    fail,
+    stop_on_signals,
+)
 from protocol.bus import Bus, add_bus_arguments, bus_config_from_args
 from protocol.keys import alive_key
 
@@ -29,6 +36,7 @@ def build_parser() -> argparse.ArgumentParser:
     add_bus_arguments(parser, default_mode="router")
     parser.add_argument("--fleet", default="default", help="fleet name (one key chunk)")
     parser.add_argument("--id", default="router", help="name of this router's liveliness token")
+    add_version(parser)
     return parser
 
 
@@ -47,7 +55,7 @@ def main(argv: Sequence[str] | None = None) -> int:
             stop.wait()
     except USER_ERRORS as exc:
         return fail(PROG, exc)
-    return 0
+    return stop.exit_code
 
 
 if __name__ == "__main__":

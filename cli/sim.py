@@ -18,6 +18,9 @@ from typing import Any
 from cli.common import (
     USER_ERRORS,
     HelpFormatter,
+    ListWorlds,
+    StopSignal,
+    add_version,
     check_out_dir,
     configure_logging,
     fail,
@@ -25,6 +28,7 @@ from cli.common import (
     stop_on_signals,
 )
 from coordinator.allocation import ALLOCATORS
+from coordinator.services.exploration import RunResult
 from sims.fleet import ExploreScenario
 from sims.worlds import DEFAULT_WORLD
 
@@ -99,6 +103,7 @@ def _register_explore(subparsers: argparse._SubParsersAction[argparse.ArgumentPa
         "--processes", action="store_true", help="one OS process per vehicle + coordinator"
     )
     parser.add_argument("--no-progress", action="store_true", help="no progress bar")
+    parser.add_argument("--list-worlds", action=ListWorlds)
     parser.set_defaults(func=_run_explore)
 
 
@@ -139,6 +144,7 @@ def _run_explore(args: argparse.Namespace, argv: Sequence[str]) -> int:
 
         run = explore(scenario, processes=args.processes, progress=progress, stop=stop)
     summary = run.summary()
+    summary["stopped"] = _stopped_by(run.result, scenario, stop)
     summary_path = args.out / "summary.json"
     summary_path.write_text(json.dumps(summary, indent=2) + "\n")
     map_path = draw_map(run.result, summary, args.out / "map.png")
@@ -150,10 +156,22 @@ def _run_explore(args: argparse.Namespace, argv: Sequence[str]) -> int:
 
         merged = OccupancyMap(geometry=run.result.geometry, cells=run.result.cells)
         written += [str(p) for p in save_map(merged, args.save_map)]
-    if stop.is_set():
-        print("stopped by a signal: the results so far are written", file=sys.stderr)
     print("wrote " + ", ".join(written))
+    if stop.by_signal:
+        print(
+            f"tandem-sim: stopped by {stop.name}; the results so far are written", file=sys.stderr
+        )
+        return stop.exit_code
     return 0 if run.result.completed else 1
+
+
+def _stopped_by(result: RunResult, scenario: ExploreScenario, stop: StopSignal) -> str | None:
+    """Why an incomplete run ended: "signal", "max_iterations" or "no_agents" (None: completed)."""
+    if stop.by_signal:
+        return "signal"
+    if result.completed:
+        return None
+    return "max_iterations" if result.iterations >= scenario.max_iterations else "no_agents"
 
 
 def _print_table(summary: dict[str, Any]) -> None:
@@ -185,6 +203,7 @@ def build_parser() -> argparse.ArgumentParser:
         prog="tandem-sim", description=__doc__, formatter_class=HelpFormatter
     )
     parser.add_argument("-v", "--verbose", action="store_true", help="log progress (INFO)")
+    add_version(parser)
     subparsers = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
     _register_explore(subparsers)
     for name in COMMAND_MODULES:

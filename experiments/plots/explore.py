@@ -14,39 +14,76 @@ from protocol.grid import FREE, OCCUPIED
 __all__ = ["draw_map"]
 
 _UNKNOWN_GREY = 0.75
+#: Agents named in the legend; larger fleets get a "+N more" entry so the legend stays short.
+_MAX_LEGEND_AGENTS = 12
 
 
 def draw_map(result: RunResult, summary: dict[str, Any], path: Path) -> Path:
-    """Draw ``result``'s final map with paths, starts and the frontiers left; write a PNG."""
+    """Draw ``result``'s final map with paths, starts, ends and frontiers left; write a PNG.
+
+    Paths are drawn widest first and narrowest last, so a robot that drove the same corridor
+    as another still shows as a coloured border around it.
+    """
+    from matplotlib.patches import Patch
+    from mpl_toolkits.axes_grid1.anchored_artists import AnchoredSizeBar
+
     geo = result.geometry
     image = np.full((*result.cells.shape, 3), _UNKNOWN_GREY)
     image[result.cells == FREE] = 1.0
     image[result.cells == OCCUPIED] = 0.0
-    extent = (
-        geo.origin_x_m,
-        geo.origin_x_m + geo.width * geo.resolution_m,
-        geo.origin_y_m,
-        geo.origin_y_m + geo.height * geo.resolution_m,
-    )
-    fig, ax = new_figure(8.0, 8.0 * geo.height / max(geo.width, 1) + 0.5)
+    width_m, height_m = geo.width * geo.resolution_m, geo.height * geo.resolution_m
+    extent = (geo.origin_x_m, geo.origin_x_m + width_m, geo.origin_y_m, geo.origin_y_m + height_m)
+    fig, ax = new_figure(9.0, min(12.0, 7.0 * height_m / max(width_m, 1e-9) + 1.0))
     ax.imshow(image, origin="lower", extent=extent, interpolation="nearest")
+    handles: list[Any] = [
+        Patch(facecolor="white", edgecolor="k", label="free"),
+        Patch(facecolor="black", label="occupied"),
+        Patch(facecolor=str(_UNKNOWN_GREY), label="unknown"),
+    ]
     if result.frontier_cells.size:
         fx = geo.origin_x_m + (result.frontier_cells[:, 0] + 0.5) * geo.resolution_m
         fy = geo.origin_y_m + (result.frontier_cells[:, 1] + 0.5) * geo.resolution_m
-        ax.scatter(fx, fy, s=2, c="tab:red", label="frontier left")
-    for index, record in enumerate(result.agents.values()):
+        handles.append(ax.scatter(fx, fy, s=2, c="tab:red", label="frontier left"))
+    records = list(result.agents.values())
+    count = len(records)
+    for index, record in enumerate(records):
         colour = agent_colour(index)
+        width = 1.0 + 3.0 * (count - 1 - index) / max(count - 1, 1)
+        label = record.agent_id
         if record.path:
             line = np.concatenate(record.path)
-            ax.plot(line[:, 0], line[:, 1], lw=1.2, color=colour, label=record.agent_id)
+            (drawn,) = ax.plot(line[:, 0], line[:, 1], lw=width, color=colour, label=label)
+            ax.plot(*line[-1], marker="s", ms=6, mec="k", color=colour, ls="")
+            if index < _MAX_LEGEND_AGENTS:
+                handles.append(drawn)
         if record.start_xy is not None:
-            ax.plot(*record.start_xy, marker="o", ms=7, mec="k", color=colour)
+            ax.plot(*record.start_xy, marker="o", ms=7, mec="k", color=colour, ls="")
+    if count > _MAX_LEGEND_AGENTS:
+        handles.append(
+            Patch(facecolor="none", edgecolor="none", label=f"+{count - _MAX_LEGEND_AGENTS} more")
+        )
+    (start,) = ax.plot([], [], ls="", marker="o", mec="k", color="w", label="start")
+    (end,) = ax.plot([], [], ls="", marker="s", mec="k", color="w", label="end")
+    handles += [start, end]
+    bar_m = _scale_length(width_m)
+    ax.add_artist(
+        AnchoredSizeBar(ax.transData, bar_m, f"{bar_m:g} m", "lower left", frameon=True, pad=0.4)
+    )
     ax.set_xlabel("x [m]")
     ax.set_ylabel("y [m]")
     ax.set_title(
         f"{summary['world']}: {summary['iterations']} iterations, "
         f"{summary['total_distance_m']:.1f} m, floor coverage {summary['coverage']['floor']:.1%}"
     )
-    ax.plot([], [], ls="", marker="o", mec="k", color="w", label="start")
-    ax.legend(loc="upper right", fontsize=8)
+    ax.legend(handles=handles, loc="upper left", bbox_to_anchor=(1.01, 1.0), fontsize=8)
     return save_figure(fig, path, dpi=110)
+
+
+def _scale_length(width_m: float) -> float:
+    """A round length (1, 2 or 5 x 10^k m) near a fifth of the map's width."""
+    target = max(width_m / 5.0, 1e-3)
+    power = 10.0 ** np.floor(np.log10(target))
+    for step in (5.0, 2.0, 1.0):
+        if step * power <= target:
+            return float(step * power)
+    return float(power)
