@@ -19,7 +19,8 @@ import numpy as np
 from coordinator.tracking.generator import random_instance
 from coordinator.tracking.milp import build_cvxpy, solve_highs
 from coordinator.tracking.readers import load_problem
-from coordinator.tracking.solvers import make_solver
+from coordinator.tracking.registry import SOLVERS
+from coordinator.tracking.solver import SolverOptions
 
 SATA = Path(__file__).resolve().parents[1] / "tests" / "data" / "sata"
 
@@ -48,7 +49,8 @@ def bench_local(every: int) -> None:
     with open(SATA / "t50_results.csv") as fh:
         rows = list(csv.DictReader(fh))[::every]
     table: dict[tuple[int, int], list[tuple[int, int, int, int]]] = {}
-    opt_solver, loc_solver = make_solver("optimal"), make_solver("local", h=2, epsilon=0.1)
+    opt_solver = SOLVERS["optimal"](SolverOptions())
+    loc_solver = SOLVERS["local"](SolverOptions(h=2, epsilon=0.1))
     t0 = time.perf_counter()
     for row in rows:
         f = SATA / "t50" / f"t50d{row['degree']}" / f"{row['robots']}_50_{row['degree']}"

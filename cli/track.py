@@ -13,7 +13,7 @@ from typing import Any
 
 import numpy as np
 
-from coordinator.tracking import ALGORITHMS, TrackingSolver, make_solver
+from coordinator.tracking import SOLVERS, SolverOptions, TrackingSolver
 from coordinator.tracking.errors import TrackingError
 from protocol.errors import ProtocolError
 from sims.errors import SimError
@@ -23,7 +23,7 @@ from sims.tracking_sim import StepRecord, TrackScenario, run_scenario
 __all__ = ["register", "run"]
 
 #: Centralized solvers plus the local algorithm run peer to peer over Zenoh.
-TRACK_ALGORITHMS = (*ALGORITHMS, "p2p")
+TRACK_ALGORITHMS = (*SOLVERS, "p2p")
 
 
 def register(subparsers: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
@@ -111,7 +111,8 @@ def run(args: argparse.Namespace) -> int:
                 fleet = stack.enter_context(P2PFleet(range(scenario.robots), cfg))
                 solver = p2p = P2PSolver(fleet)
             else:
-                solver = make_solver(args.algorithm, h=args.h, epsilon=args.epsilon, seed=args.seed)
+                options = SolverOptions(h=args.h, epsilon=args.epsilon, seed=args.seed)
+                solver = SOLVERS[args.algorithm](options)
             records: list[StepRecord] = run_scenario(scenario, solver, rng)
     except (SimError, TrackingError, ProtocolError) as exc:
         print(f"track: {exc}", file=sys.stderr)

@@ -4,21 +4,36 @@ from __future__ import annotations
 
 import argparse
 import json
-import sys
 from pathlib import Path
 
-from coordinator.tracking import ALGORITHMS, TrackingError, load_problem, make_solver
+from cli.common import USER_ERRORS, HelpFormatter, fail
+from coordinator.tracking import SOLVERS, SolverOptions, load_problem
 
-__all__ = ["register", "run"]
+__all__ = ["add_local_arguments", "register", "run"]
+
+PROG = "tandem-sim track-solve"
+
+
+def add_local_arguments(parser: argparse.ArgumentParser) -> None:
+    """``--h`` and ``--epsilon``, the local algorithm's flags (the same in every command)."""
+    d = SolverOptions()
+    parser.add_argument("--h", type=int, default=d.h, help="layers of the local algorithm (>= 1)")
+    parser.add_argument(
+        "--epsilon", type=float, default=d.epsilon, help="local algorithm grid step (> 0)"
+    )
 
 
 def register(subparsers: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
     """Add the ``track-solve`` sub-command."""
-    p = subparsers.add_parser("track-solve", help="solve a multi-target tracking instance")
+    p = subparsers.add_parser(
+        "track-solve",
+        help="solve a multi-target tracking instance",
+        description="Solve one SATA instance (thesis ch. 3) and write a JSON summary.",
+        formatter_class=HelpFormatter,
+    )
     p.add_argument("file", type=Path, help="output_k.txt, the authors' YAML or tandem's format")
-    p.add_argument("--algorithm", choices=ALGORITHMS, default="optimal")
-    p.add_argument("--h", type=int, default=2, help="layers of the local algorithm (>= 1)")
-    p.add_argument("--epsilon", type=float, default=0.1, help="local algorithm grid step (> 0)")
+    p.add_argument("--algorithm", choices=list(SOLVERS), default="optimal", help="the solver")
+    add_local_arguments(p)
     p.add_argument("--seed", type=int, default=0, help="seed of the random algorithm")
     p.add_argument("--json", type=Path, required=True, help="where to write the summary")
     p.set_defaults(func=run)
@@ -26,24 +41,14 @@ def register(subparsers: argparse._SubParsersAction[argparse.ArgumentParser]) ->
 
 def run(args: argparse.Namespace) -> int:
     """Solve and write {covered, objective, chosen, solve_time_s, rounds, proven_optimal}."""
+    options = SolverOptions(h=args.h, epsilon=args.epsilon, seed=args.seed)
     try:
         problem = load_problem(args.file)
-        solver = make_solver(args.algorithm, h=args.h, epsilon=args.epsilon, seed=args.seed)
-        sol = solver.solve(problem)
-    except TrackingError as exc:
-        print(f"track-solve: {exc}", file=sys.stderr)
-        return 2
-    summary = {
-        "covered": sol.covered,
-        "objective": sol.objective,
-        "chosen": {str(r): p for r, p in sorted(sol.chosen.items())},
-        "solve_time_s": sol.solve_time_s,
-        "rounds": sol.rounds,
-        "proven_optimal": sol.proven_optimal,
-    }
+        solution = SOLVERS[args.algorithm](options).solve(problem)
+    except USER_ERRORS as exc:
+        return fail(PROG, exc)
     try:
-        args.json.write_text(json.dumps(summary, indent=1) + "\n", encoding="utf-8")
+        args.json.write_text(json.dumps(solution.to_dict(), indent=1) + "\n", encoding="utf-8")
     except OSError as exc:
-        print(f"track-solve: cannot write {args.json}: {exc.strerror}", file=sys.stderr)
-        return 2
+        return fail(PROG, f"cannot write {args.json}: {exc.strerror}")
     return 0

@@ -24,7 +24,8 @@ import numpy as np
 from coordinator.tracking.generator import random_instance
 from coordinator.tracking.model import TrackingProblem
 from coordinator.tracking.readers import load_problem
-from coordinator.tracking.solvers import ALGORITHMS, make_solver
+from coordinator.tracking.registry import SOLVERS
+from coordinator.tracking.solver import SolverOptions
 from coordinator.tracking.views import hop_distances, rounds_needed
 from sims.errors import TrackingRunError
 
@@ -54,7 +55,7 @@ class ExperimentConfig:
         robots, targets, degrees: The settings (the authors' files exist for targets 50,
             degrees 2, 4, 8 and robots 4, 8, 12, 16, 20).
         instances: Instances per setting (the first k files, or k seeded draws).
-        algorithms: Names from ``coordinator.tracking.ALGORITHMS``.
+        algorithms: Names from ``coordinator.tracking.SOLVERS``.
         h, epsilon: Parameters of the local algorithm.
         seed: Seeds the generator and the random baseline.
         data_dir: The authors' ``sata`` folder (holding ``t50``), for ``source="authors"``.
@@ -80,9 +81,9 @@ class ExperimentConfig:
             raise TrackingRunError("robots, targets and degrees must be >= 1")
         if self.instances < 1:
             raise TrackingRunError(f"instances must be >= 1, got {self.instances}")
-        unknown = sorted(set(self.algorithms) - set(ALGORITHMS))
+        unknown = sorted(set(self.algorithms) - set(SOLVERS))
         if unknown or not self.algorithms:
-            raise TrackingRunError(f"unknown algorithms {unknown}; choose from {ALGORITHMS}")
+            raise TrackingRunError(f"unknown algorithms {unknown}; choose from {tuple(SOLVERS)}")
         if self.h < 1 or not (math.isfinite(self.epsilon) and self.epsilon > 0):
             raise TrackingRunError("h must be >= 1 and epsilon finite and > 0")
         if self.source == "authors" and self.data_dir is None:
@@ -156,9 +157,10 @@ def run_cover(cfg: ExperimentConfig, progress: Progress | None = None) -> list[C
                 t0 = time.perf_counter()
                 for k, problem in instances(cfg, targets, degree, robots):
                     for name in cfg.algorithms:
-                        solver = make_solver(
-                            name, h=cfg.h, epsilon=cfg.epsilon, seed=cfg.seed * 1_000_003 + k
+                        options = SolverOptions(
+                            h=cfg.h, epsilon=cfg.epsilon, seed=cfg.seed * 1_000_003 + k
                         )
+                        solver = SOLVERS[name](options)
                         sol = solver.solve(problem)
                         rows.append(
                             CoverRow(
@@ -263,12 +265,12 @@ def run_h_sweep(
     if not h_values or min(h_values) < 1:
         raise TrackingRunError("h values must be >= 1")
     rows: list[HRow] = []
-    optimal = make_solver("optimal")
+    optimal = SOLVERS["optimal"](SolverOptions())
     for k, problem in instances(cfg, targets, degree, robots):
         best = optimal.solve(problem).covered
         n = len(problem.robots)
         for h in h_values:
-            sol = make_solver("local", h=h, epsilon=cfg.epsilon).solve(problem)
+            sol = SOLVERS["local"](SolverOptions(h=h, epsilon=cfg.epsilon)).solve(problem)
             radius = rounds_needed(h)
             share = statistics.fmean(
                 len(hop_distances(problem, r.robot_id, radius)) / n for r in problem.robots

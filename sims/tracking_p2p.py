@@ -33,7 +33,7 @@ from agents.tracking_peer import (
 from coordinator.tracking.errors import TrackingError
 from coordinator.tracking.layered import LocalDecision, local_decision
 from coordinator.tracking.model import Robot, TrackingProblem, covered_targets, wta_objective
-from coordinator.tracking.solvers import TrackingSolution
+from coordinator.tracking.solver import TrackingSolution
 from coordinator.tracking.views import merge_records, robot_record, rounds_needed
 from protocol.bus import Bus, BusConfig
 from sims.errors import TrackingRunError

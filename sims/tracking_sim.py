@@ -19,7 +19,7 @@ import numpy as np
 import numpy.typing as npt
 
 from coordinator.tracking.model import Primitive, Robot, TrackingProblem
-from coordinator.tracking.solvers import TrackingSolver
+from coordinator.tracking.solver import TrackingSolver
 from sims.errors import TrackingRunError
 from sims.tracking_motion import ExpandingPlume, LinearDrift, TargetMotion
 

@@ -11,11 +11,12 @@ from coordinator.tracking.model import (
     wta_objective,
 )
 from coordinator.tracking.readers import load_problem, write_problem
-from coordinator.tracking.solvers import (
-    ALGORITHMS,
+from coordinator.tracking.registry import SOLVERS, make_solver
+from coordinator.tracking.solver import (
+    SolverFactory,
+    SolverOptions,
     TrackingSolution,
     TrackingSolver,
-    make_solver,
 )
 from coordinator.tracking.views import (
     cut_view,
@@ -26,10 +27,12 @@ from coordinator.tracking.views import (
 )
 
 __all__ = [
-    "ALGORITHMS",
+    "SOLVERS",
     "LocalDecision",
     "Primitive",
     "Robot",
+    "SolverFactory",
+    "SolverOptions",
     "TrackingError",
     "TrackingFileError",
     "TrackingProblem",

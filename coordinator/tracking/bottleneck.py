@@ -7,6 +7,7 @@ algorithm, so it is left out), x >= 0.
 
 from __future__ import annotations
 
+import time
 from dataclasses import dataclass
 
 import highspy
@@ -14,8 +15,9 @@ import numpy as np
 
 from coordinator.tracking.errors import TrackingError
 from coordinator.tracking.model import TrackingProblem
+from coordinator.tracking.solver import SolverOptions, TrackingSolution, solution_of
 
-__all__ = ["BottleneckSolution", "solve_bottleneck"]
+__all__ = ["BottleneckSolution", "LpSolver", "lp_solver", "solve_bottleneck"]
 
 
 @dataclass(frozen=True, slots=True, kw_only=True)
@@ -77,3 +79,30 @@ def solve_bottleneck(problem: TrackingProblem) -> BottleneckSolution:
         raise TrackingError("BOTTLENECK LP did not solve to optimality")
     xv = h.getSolution().col_value
     return BottleneckSolution(x={p: max(0.0, float(xv[col[p]])) for p in pids}, omega=float(xv[-1]))
+
+
+def _round(problem: TrackingProblem, x: dict[int, float]) -> dict[int, int]:
+    """Each robot takes its primitive of largest x (ties: the smallest primitive id)."""
+    return {
+        r.robot_id: min(
+            r.primitives, key=lambda p: (-x[p.primitive_id], p.primitive_id)
+        ).primitive_id
+        for r in problem.robots
+    }
+
+
+@dataclass(frozen=True, slots=True, kw_only=True)
+class LpSolver:
+    """BOTTLENECK LP optimum rounded to the largest x per robot (``"lp"``, a reference)."""
+
+    def solve(self, problem: TrackingProblem) -> TrackingSolution:
+        """Solve the LP and round."""
+        t0 = time.perf_counter()
+        sol = solve_bottleneck(problem)
+        return solution_of(problem, _round(problem, sol.x), t0, fractional=sol.x)
+
+
+def lp_solver(options: SolverOptions) -> LpSolver:
+    """The registry's factory (the LP has no options)."""
+    del options
+    return LpSolver()

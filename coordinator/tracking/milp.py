@@ -29,8 +29,17 @@ import numpy.typing as npt
 
 from coordinator.tracking.errors import TrackingError
 from coordinator.tracking.model import TrackingProblem
+from coordinator.tracking.solver import SolverOptions, TrackingSolution, solution_of
 
-__all__ = ["MilpResult", "WtaIndex", "build_cvxpy", "solve_cvxpy", "solve_highs"]
+__all__ = [
+    "MilpResult",
+    "OptimalSolver",
+    "WtaIndex",
+    "build_cvxpy",
+    "optimal_solver",
+    "solve_cvxpy",
+    "solve_highs",
+]
 
 
 @dataclass(frozen=True, slots=True, kw_only=True)
@@ -213,3 +222,20 @@ def solve_highs(problem: TrackingProblem) -> MilpResult:
         build_time_s=t1 - t0,
         solve_time_s=t2 - t1,
     )
+
+
+@dataclass(frozen=True, slots=True, kw_only=True)
+class OptimalSolver:
+    """WINNERTAKESALL exactly, by ``solve_highs`` (registry name ``"optimal"``)."""
+
+    def solve(self, problem: TrackingProblem) -> TrackingSolution:
+        """Solve Eq. 3.1-3.2 to proven optimality."""
+        t0 = time.perf_counter()
+        res = solve_highs(problem)
+        return solution_of(problem, res.chosen, t0, proven=res.proven_optimal)
+
+
+def optimal_solver(options: SolverOptions) -> OptimalSolver:
+    """The registry's factory (the optimum has no options)."""
+    del options
+    return OptimalSolver()

@@ -7,7 +7,8 @@ import math
 import numpy as np
 import pytest
 
-from coordinator.tracking.solvers import make_solver
+from coordinator.tracking.registry import SOLVERS
+from coordinator.tracking.solver import SolverOptions
 from sims.errors import TrackingRunError
 from sims.tracking_motion import ExpandingPlume, LinearDrift
 from sims.tracking_sim import (
@@ -103,7 +104,7 @@ def test_scenario_is_deterministic_for_a_seed() -> None:
     sc = TrackScenario(robots=4, targets=10, steps=5, motion="plume")
 
     def tracked(seed: int) -> list[tuple[int, int]]:
-        recs = run_scenario(sc, make_solver("greedy"), np.random.default_rng(seed))
+        recs = run_scenario(sc, SOLVERS["greedy"](SolverOptions()), np.random.default_rng(seed))
         return [(r.tracked, r.predicted_covered) for r in recs]
 
     assert tracked(5) == tracked(5)
@@ -113,7 +114,9 @@ def test_optimal_first_step_covers_at_least_the_others() -> None:
     """On the identical first step the optimum predicts at least local's and greedy's cover."""
     sc = TrackScenario(robots=5, targets=15, steps=1, area_m=50.0)
     first = {
-        name: run_scenario(sc, make_solver(name), np.random.default_rng(2))[0].predicted_covered
+        name: run_scenario(sc, SOLVERS[name](SolverOptions()), rng=np.random.default_rng(2))[
+            0
+        ].predicted_covered
         for name in ("optimal", "local", "greedy", "random")
     }
     assert first["optimal"] >= max(first["local"], first["greedy"], first["random"])

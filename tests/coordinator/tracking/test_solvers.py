@@ -1,4 +1,4 @@
-"""optimal, greedy, random and lp against brute force and independent oracles."""
+"""Every registered solver, and optimal, greedy, random and lp against independent oracles."""
 
 from __future__ import annotations
 
@@ -8,8 +8,10 @@ import numpy as np
 import pytest
 from scipy.optimize import linprog
 
-from coordinator.tracking.baselines import exhaustive, greedy, random_choice
 from coordinator.tracking.bottleneck import solve_bottleneck
+from coordinator.tracking.errors import TrackingError
+from coordinator.tracking.exhaustive import exhaustive
+from coordinator.tracking.greedy import greedy
 from coordinator.tracking.milp import solve_cvxpy, solve_highs
 from coordinator.tracking.model import (
     Primitive,
@@ -18,8 +20,10 @@ from coordinator.tracking.model import (
     covered_targets,
     wta_objective,
 )
+from coordinator.tracking.random_choice import random_choice
 from coordinator.tracking.readers import load_problem
-from coordinator.tracking.solvers import make_solver
+from coordinator.tracking.registry import SOLVERS, make_solver
+from coordinator.tracking.solver import SolverOptions
 from tests.coordinator.tracking.helpers import instance_path, sata_dir, small
 
 SEEDS = range(12)
@@ -50,7 +54,7 @@ def test_optimal_matches_authors_on_a_spread() -> None:
         p = load_problem(
             instance_path(row["targets"], row["degree"], row["robots"], row["instance_index"])
         )
-        sol = make_solver("optimal").solve(p)
+        sol = SOLVERS["optimal"](SolverOptions()).solve(p)
         assert sol.covered == int(row["optimal_covered"]), row
         assert sol.proven_optimal
 
@@ -106,13 +110,36 @@ def test_bottleneck_matches_scipy(seed: int) -> None:
     assert solve_bottleneck(p).omega == pytest.approx(-ref.fun, rel=1e-7)
 
 
-def test_every_solver_picks_one_own_primitive_per_robot() -> None:
-    """All five algorithms return a valid choice and consistent counts."""
+@pytest.mark.parametrize("name", list(SOLVERS))
+def test_every_solver_picks_one_own_primitive_per_robot(name: str) -> None:
+    """Every registered solver returns a valid choice and consistent counts."""
     p = small(11, weighted=True)
-    for name in ("optimal", "local", "greedy", "random", "lp"):
-        sol = make_solver(name).solve(p)
-        p.validate_choice(sol.chosen)
-        assert sol.covered == covered_targets(p, sol.chosen)
+    sol = SOLVERS[name](SolverOptions()).solve(p)
+    p.validate_choice(sol.chosen)
+    assert sol.covered == covered_targets(p, sol.chosen)
+    assert sol.objective == pytest.approx(wta_objective(p, sol.chosen))
+
+
+@pytest.mark.parametrize("name", list(SOLVERS))
+def test_every_solver_is_at_most_the_brute_force_optimum(name: str) -> None:
+    """No registered solver beats the exhaustive optimum, and only optimal claims it."""
+    for seed in range(4):
+        p = small(400 + seed, weighted=True)
+        sol = SOLVERS[name](SolverOptions(seed=seed)).solve(p)
+        _, best = exhaustive(p)
+        assert sol.objective <= best + 1e-9
+        assert sol.proven_optimal == (name == "optimal")
+
+
+def test_registry_lists_the_thesis_algorithms_in_cli_order() -> None:
+    """The registry holds the five solvers in the order the CLI shows them."""
+    assert list(SOLVERS) == ["optimal", "local", "greedy", "random", "lp"]
+
+
+def test_unknown_solver_name_lists_the_registered_ones() -> None:
+    """make_solver refuses an unknown name and names every registered solver."""
+    with pytest.raises(TrackingError, match="optimal, local, greedy, random, lp"):
+        make_solver("cplex")
 
 
 def test_every_solver_handles_a_problem_where_nothing_is_seen() -> None:
@@ -125,7 +152,7 @@ def test_every_solver_handles_a_problem_where_nothing_is_seen() -> None:
         targets=(0, 1),
     )
     assert solve_bottleneck(blind).omega == 0.0
-    for name in ("optimal", "local", "greedy", "random", "lp"):
-        sol = make_solver(name).solve(blind)
+    for factory in SOLVERS.values():
+        sol = factory(SolverOptions()).solve(blind)
         blind.validate_choice(sol.chosen)
         assert sol.covered == 0
