@@ -22,7 +22,7 @@ from agents.ugv import AgentConfig, status_message
 from protocol import codec, keys
 from protocol.bus import Bus, Envelope, Inbox
 from protocol.errors import ProtocolError
-from protocol.messages import CoordStatus, Report, Route
+from protocol.messages import CoordStatus, InspectionReport, Route
 
 log = logging.getLogger(__name__)
 
@@ -44,12 +44,12 @@ class InspectionAgent:
         self._done = False
         fleet, me = config.fleet, config.agent_id
         self._k_status = keys.agent_key(fleet, me, "status")
-        self._k_report = keys.agent_key(fleet, me, "report")
+        self._k_report = keys.agent_key(fleet, me, "inspection-report")
 
     def run(self, stop: threading.Event | None = None) -> float:
         """Serve until the coordinator says done; return the distance travelled."""
         fleet, me = self.config.fleet, self.config.agent_id
-        self.bus.subscribe(keys.agent_key(fleet, me, "assign"), self._inbox, "route")
+        self.bus.subscribe(keys.agent_key(fleet, me, "route"), self._inbox, "route")
         self.bus.subscribe(keys.coord_key(fleet, "status"), self._inbox, "coord-status")
         self.bus.publisher(self._k_status, "control")
         self.bus.publisher(self._k_report, "control")
@@ -112,14 +112,11 @@ class InspectionAgent:
                 seen.update(int(t) for t in self.camera.capture(at.x_m, at.y_m, float(stop_at[b])))
         self.distance_m += offset
         end = self.vehicle.pose()
-        report = Report(
-            iteration=route.plan_id,
+        report = InspectionReport(
+            plan_id=route.plan_id,
             agent_id=self.config.agent_id,
             epoch=self.config.epoch,
-            outcome="reached",
             distance_m=offset,
-            total_distance_m=self.distance_m,
-            last_map_seq=-1,
             x_m=end.x_m,
             y_m=end.y_m,
             yaw_rad=end.yaw_rad,

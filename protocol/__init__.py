@@ -1,4 +1,4 @@
-"""The tandem wire: messages, codec, key expressions, errors and the Zenoh adapter."""
+"""The tandem wire: messages, codec, key expressions, errors, the bus port and owner loop."""
 
 from protocol.codec import SCHEMA_VERSION, decode, encode
 from protocol.errors import (
@@ -12,15 +12,19 @@ from protocol.errors import (
     UnknownMessageError,
 )
 from protocol.grid import FREE, OCCUPIED, UNKNOWN, GridGeometry
+from protocol.loop import OwnerLoop, Presence
 from protocol.messages import (
     AgentStatus,
     Assignment,
     CoordStatus,
+    InspectionReport,
     MapDelta,
     Message,
     Pose,
     Report,
+    Route,
 )
+from protocol.port import BusPort, Envelope, Inbox
 
 __all__ = [
     "FREE",
@@ -30,17 +34,24 @@ __all__ = [
     "AgentStatus",
     "Assignment",
     "BusError",
+    "BusPort",
     "CoordStatus",
     "DecodeError",
+    "Envelope",
     "FieldError",
     "GridGeometry",
+    "Inbox",
+    "InspectionReport",
     "KeyExprError",
     "MapDelta",
     "Message",
     "OversizedError",
+    "OwnerLoop",
     "Pose",
+    "Presence",
     "ProtocolError",
     "Report",
+    "Route",
     "SchemaVersionError",
     "UnknownMessageError",
     "decode",

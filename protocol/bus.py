@@ -13,24 +13,42 @@ from __future__ import annotations
 import argparse
 import json
 import logging
-import queue
 import time
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from types import TracebackType
-from typing import Final, Literal, NamedTuple
+from typing import Final, Literal
 
 import zenoh
 
 from protocol.config import load_config
 from protocol.errors import BusError
+from protocol.port import Envelope, EnvelopeKind, Inbox, QosClass
+
+__all__ = [
+    "MODES",
+    "QOS",
+    "Bus",
+    "BusConfig",
+    "Envelope",
+    "EnvelopeKind",
+    "Inbox",
+    "Mode",
+    "Publisher",
+    "Qos",
+    "QosClass",
+    "Request",
+    "Stream",
+    "add_bus_arguments",
+    "bus_config_from_args",
+    "wait_until",
+]
 
 log = logging.getLogger(__name__)
 
 Mode = Literal["router", "client", "peer"]
 MODES: Final = ("router", "client", "peer")
-QosClass = Literal["pose", "map", "control", "bulk"]
 
 
 @dataclass(frozen=True, slots=True, kw_only=True)
@@ -129,9 +147,25 @@ class BusConfig:
 def add_bus_arguments(parser: argparse.ArgumentParser, *, default_mode: Mode) -> None:
     """Add the Zenoh examples' flags (-m, -e/--connect, -l/--listen, -c/--config)."""
     group = parser.add_argument_group("zenoh")
-    group.add_argument("-m", "--mode", choices=MODES, default=default_mode)
-    group.add_argument("-e", "--connect", action="append", default=[], metavar="ENDPOINT")
-    group.add_argument("-l", "--listen", action="append", default=[], metavar="ENDPOINT")
+    group.add_argument(
+        "-m", "--mode", choices=MODES, default=default_mode, help="Zenoh session mode"
+    )
+    group.add_argument(
+        "-e",
+        "--connect",
+        action="append",
+        default=[],
+        metavar="ENDPOINT",
+        help="endpoint to connect to, e.g. tcp/127.0.0.1:7447 (repeatable)",
+    )
+    group.add_argument(
+        "-l",
+        "--listen",
+        action="append",
+        default=[],
+        metavar="ENDPOINT",
+        help="endpoint to listen on, e.g. tcp/0.0.0.0:7447 (repeatable)",
+    )
     group.add_argument("-c", "--config", default=None, metavar="FILE", help="Zenoh json5 config")
     group.add_argument("--lease-s", type=float, default=None, help="link lease in seconds")
     group.add_argument(
@@ -149,23 +183,6 @@ def bus_config_from_args(args: argparse.Namespace) -> BusConfig:
         multicast_scouting=args.multicast_scouting,
         lease_s=args.lease_s,
     )
-
-
-EnvelopeKind = Literal["sample", "alive", "gone", "query"]
-
-
-class Envelope(NamedTuple):
-    """One thing that arrived: a sample, a liveliness change or a query to answer.
-
-    A tuple rather than a dataclass: it is built on Zenoh's threads for every sample, and
-    a tuple is the cheapest object to build there.
-    """
-
-    tag: str
-    kind: EnvelopeKind
-    key: str
-    payload: bytes = b""
-    query: Request | None = None
 
 
 class Request:
@@ -197,35 +214,6 @@ class Request:
             self._query.drop()  # type: ignore[no-untyped-call]  # stub lacks annotations
         except zenoh.ZError as exc:  # already finalised with its session: nothing left to do
             log.debug("query on %s could not be dropped: %s", self.key, exc)
-
-
-class Inbox:
-    """An unbounded thread-safe FIFO of envelopes, filled by callbacks, drained by one owner."""
-
-    def __init__(self) -> None:
-        self._queue: queue.SimpleQueue[Envelope] = queue.SimpleQueue()
-
-    def push(self, envelope: Envelope) -> None:
-        """Enqueue (never blocks)."""
-        self._queue.put(envelope)
-
-    def get(self, timeout_s: float | None) -> Envelope | None:
-        """The next envelope, or None after ``timeout_s`` (0: do not wait)."""
-        try:
-            if timeout_s is not None and timeout_s <= 0:
-                return self._queue.get_nowait()
-            return self._queue.get(timeout=timeout_s)
-        except queue.Empty:
-            return None
-
-    def drain(self) -> list[Envelope]:
-        """Everything queued now."""
-        items: list[Envelope] = []
-        while True:
-            try:
-                items.append(self._queue.get_nowait())
-            except queue.Empty:
-                return items
 
 
 class Stream:
@@ -289,7 +277,10 @@ class _Handles:
 
 
 class Bus:
-    """An open Zenoh session; use as a context manager so it is always closed."""
+    """An open Zenoh session; use as a context manager so it is always closed.
+
+    It satisfies :class:`protocol.port.BusPort`, the part that services and agents use.
+    """
 
     def __init__(self, config: BusConfig) -> None:
         self.config = config

@@ -3,6 +3,8 @@
 Layout, one chunk per id so single-chunk wildcards (``*``) select a set of agents::
 
     tandem/<fleet>/agent/<id>/<stream>          stream in STREAMS
+    tandem/<fleet>/agent/<id>/route             inspection: the route the agent is to follow
+    tandem/<fleet>/agent/<id>/inspection-report inspection: what the agent did with it
     tandem/<fleet>/agent/<id>/map/resync        queryable: an agent's full own map
     tandem/<fleet>/coord/<topic>                coordinator topics (map, status, ...)
     tandem/<fleet>/alive/<role>/<id>/<zid>      liveliness tokens
@@ -17,20 +19,28 @@ from typing import Final, Literal
 from protocol.errors import KeyExprError
 
 ROOT: Final = "tandem"
-STREAMS: Final = ("pose", "map", "status", "assign", "report", "track")
+STREAMS: Final = (
+    "pose",
+    "map",
+    "status",
+    "assign",
+    "report",
+    "track",
+    "route",
+    "inspection-report",
+)
 ROLES: Final = ("agent", "coordinator", "router")
 #: The id a coordinator uses for its liveliness token and its map broadcasts.
 COORD_ID: Final = "coord"
-Stream = Literal["pose", "map", "status", "assign", "report", "track"]
+Stream = Literal["pose", "map", "status", "assign", "report", "track", "route", "inspection-report"]
 Role = Literal["agent", "coordinator", "router"]
 
 CHUNK_PATTERN: Final = re.compile(r"[A-Za-z0-9_\-]{1,64}")
-_CHUNK = CHUNK_PATTERN
 
 
 def check_chunk(value: str, what: str) -> str:
     """Return ``value`` if it is a legal single key chunk, else raise KeyExprError."""
-    if not isinstance(value, str) or not _CHUNK.fullmatch(value):
+    if not isinstance(value, str) or not CHUNK_PATTERN.fullmatch(value):
         raise KeyExprError(
             f"{what} must be 1-64 characters of letters, digits, '_' or '-', got {value!r}"
         )

@@ -22,7 +22,7 @@ from coordinator.errors import CoordinatorError
 from protocol import codec, keys
 from protocol.bus import Bus, Envelope, Inbox
 from protocol.errors import ProtocolError
-from protocol.messages import AgentStatus, CoordStatus, Report, Route
+from protocol.messages import AgentStatus, CoordStatus, InspectionReport, Route
 
 log = logging.getLogger(__name__)
 
@@ -112,7 +112,7 @@ class InspectionCoordinator:
             self.rejected[kind] += 1
 
     def _take_report(self, envelope: Envelope) -> None:
-        report = codec.decode(envelope.payload, Report)
+        report = codec.decode(envelope.payload, InspectionReport)
         if keys.parse_agent_key(envelope.key).agent_id != report.agent_id:
             raise ProtocolError(f"report of {report.agent_id} on {envelope.key}")
         outcome = self._outcomes.get(report.agent_id)
@@ -142,7 +142,7 @@ class InspectionCoordinator:
         started = time.monotonic()
         fleet = self.config.fleet
         self.bus.subscribe(keys.all_agents_key(fleet, "status"), self._inbox, "status")
-        self.bus.subscribe(keys.all_agents_key(fleet, "report"), self._inbox, "report")
+        self.bus.subscribe(keys.all_agents_key(fleet, "inspection-report"), self._inbox, "report")
         self.bus.watch_liveliness(keys.alive_pattern(fleet, "agent"), self._inbox, "alive")
         self.bus.declare_token(keys.alive_key(fleet, "coordinator", keys.COORD_ID, self.bus.zid))
         k_status = keys.coord_key(fleet, "status")
@@ -162,7 +162,7 @@ class InspectionCoordinator:
                 wall_time_s=time.monotonic() - started,
             )
         for agent, route in sorted(self.routes.items()):
-            self.bus.put(keys.agent_key(fleet, agent, "assign"), codec.encode(route), "control")
+            self.bus.put(keys.agent_key(fleet, agent, "route"), codec.encode(route), "control")
         self._pump(
             lambda: all(o.reported or not self._live(a) for a, o in self._outcomes.items()),
             self.config.report_timeout_s,

@@ -24,10 +24,12 @@ from protocol.messages import (
     AgentStatus,
     Assignment,
     CoordStatus,
+    InspectionReport,
     MapDelta,
     Message,
     Pose,
     Report,
+    Route,
 )
 
 GEO = GridGeometry(width=20, height=10, resolution_m=0.1, origin_x_m=-1.0, origin_y_m=2.0)
@@ -85,6 +87,14 @@ def test_other_messages_round_trip() -> None:
             path_xy=np.arange(6, dtype=np.float32).reshape(3, 2),
         ),
         CoordStatus(iteration=2, state="done", agents=("a", "b")),
+        Route(
+            plan_id=0,
+            agent_id="a",
+            path_xy=np.array([[0.0, 0.0], [1.0, 0.5], [2.0, 0.5]]),
+            stops=np.array([1], dtype=np.uint32),
+            stop_yaw_rad=np.array([0.5]),
+            stop_ids=np.array([7], dtype=np.uint32),
+        ),
     ]
     for message in messages:
         assert codec.decode(codec.encode(message)) == message
@@ -238,3 +248,68 @@ def test_report_with_nan_path() -> None:
             y_m=0,
             path_xy=path,
         )
+
+
+def _inspection_report(**kw: object) -> InspectionReport:
+    fields: dict[str, object] = {
+        "plan_id": 0,
+        "agent_id": "robot1",
+        "epoch": 1,
+        "distance_m": 3.5,
+        "x_m": 1.0,
+        "y_m": 2.0,
+        "path_xy": np.array([[0, 0], [1, 2]], dtype=np.float32),
+        "seen_ids": np.array([0, 4, 9], dtype=np.uint32),
+    }
+    fields.update(kw)
+    return InspectionReport(**fields)  # type: ignore[arg-type]  # test helper forwards fields
+
+
+@given(
+    seen=st.sets(st.integers(0, 2**32 - 1), max_size=50),
+    path=st.lists(st.tuples(finite, finite), max_size=50),
+    distance=st.floats(min_value=0, max_value=1e6),
+)
+def test_inspection_report_round_trip(
+    seen: set[int], path: list[tuple[float, float]], distance: float
+) -> None:
+    """Any valid inspection report (seen ids, travelled path, distance) decodes equal."""
+    report = _inspection_report(
+        seen_ids=np.array(sorted(seen), dtype=np.uint32),
+        path_xy=np.array(path, dtype=np.float32).reshape(-1, 2),
+        distance_m=distance,
+    )
+    assert codec.decode(codec.encode(report), InspectionReport) == report
+
+
+def _inspection_payload(**overrides: object) -> bytes:
+    body = msgpack.unpackb(codec.encode(_inspection_report()))[2]
+    body.update(overrides)
+    return msgpack.packb([codec.SCHEMA_VERSION, "InspectionReport", body])
+
+
+@pytest.mark.parametrize(
+    ("overrides", "match"),
+    [
+        ({"seen_ids": np.array([4, 0], dtype="<u4").tobytes()}, "strictly increasing"),
+        ({"seen_ids": np.array([4, 4], dtype="<u4").tobytes()}, "strictly increasing"),
+        ({"seen_ids": b"\x01\x00"}, "multiple of 4"),
+        ({"path_xy": np.array([0, 1, 2], dtype="<f4").tobytes()}, r"\(x, y\) pairs"),
+        ({"path_xy": np.array([0, np.nan], dtype="<f4").tobytes()}, "finite"),
+        ({"distance_m": -1.0}, "distance_m must be >= 0"),
+        ({"x_m": math.inf}, "finite"),
+        ({"plan_id": -1}, "plan_id"),
+        ({"agent_id": "a b"}, "agent_id"),
+        ({"outcome": "reached"}, "no field"),
+    ],
+)
+def test_bad_inspection_report(overrides: dict[str, object], match: str) -> None:
+    """Unsorted or repeated seen ids, odd or NaN paths, negative distances are FieldErrors."""
+    with pytest.raises(FieldError, match=match):
+        codec.decode(_inspection_payload(**overrides), InspectionReport)
+
+
+def test_inspection_report_is_not_an_exploration_report() -> None:
+    """An inspection report decoded where an exploration Report is expected is refused."""
+    with pytest.raises(UnknownMessageError, match="expected a Report"):
+        codec.decode(codec.encode(_inspection_report()), Report)
