@@ -1,117 +1,93 @@
-"""ROS map_server maps (YAML + PGM) read as trinary occupancy grids.
+"""ROS map_server maps (YAML + image) read as trinary occupancy grids, and written back.
 
-The YAML keys and the pixel-to-occupancy rule are those of ROS map_server (``map_server``
-wiki, section "YAML format"; nav2_map_server ``loadMapFromFile``):
+Images are decoded by Pillow, so any format it reads works (PGM, PNG, BMP, JPEG, TIFF, ...),
+8 or 16 bits per sample, grey, palette or colour, with or without alpha. The YAML keys and
+the pixel rules are those of ROS map_server (wiki ``map_server``, sections "YAML format" and
+"Value Interpretation"; ROS 1 ``map_server/src/image_loader.cpp``; Nav2
+``nav2_map_server/src/map_io.cpp`` ``loadMapFromFile``, its per-pixel loop from before the
+2025 Eigen rewrite, navigation2 PR #5071, which changed grey to luminance, made the
+thresholds inclusive and made transparency unknown in ``trinary`` too):
 
-* ``p = (255 - v) / 255`` for ``negate: 0`` and ``p = v / 255`` for ``negate: 1`` (for other
-  maxvals, ``v / maxval`` replaces ``v / 255``);
+* ``x`` is the mean of the pixel's colour channels (a grey pixel is its grey value), on the
+  image's own scale ``0..maxval`` (255, or 65535 for 16-bit images, as GraphicsMagick reads
+  them in Nav2; Pillow rescales PGMs of other maxvals to one of these);
+* ``p = (maxval - x) / maxval`` for ``negate: 0`` and ``p = x / maxval`` for ``negate: 1``;
 * ``trinary`` (default): occupied if ``p > occupied_thresh``, free if ``p < free_thresh``,
-  unknown otherwise;
-* ``scale``: ROS reports the cells between the two thresholds as 1..99; tandem grids are
-  trinary, so those cells are reported as unknown, which makes ``scale`` read exactly like
-  ``trinary`` (PGM has no alpha channel, the only other difference);
-* ``raw``: the pixel value ``v`` (8-bit scale, no negation, as nav2 does) is the cell value;
-  0 and 100 are kept, 1..99 are thresholded as ``p = v / 100`` with the YAML thresholds and
-  values above 100 are unknown.
+  unknown otherwise. An alpha channel is averaged in as a fourth channel (255 = opaque), as
+  ROS 1 and Nav2 both do (their comments: "to preserve existing behavior");
+* ``scale``: any pixel that is not fully opaque is unknown (Nav2; the wiki: "any transparency
+  will be interpreted as unknown"), the others are thresholded on the colour mean as in
+  ``trinary``. ROS grades the cells between the thresholds (ROS 1: 1..99); tandem grids
+  are trinary, so those cells are reported as unknown;
+* ``raw``: ``v = round(255 * x / maxval)`` (no negation and no alpha, as Nav2 does) is the
+  cell value; 0 and 100 are kept, 1..99 are thresholded as ``p = v / 100`` with the YAML
+  thresholds and values above 100 are unknown.
 
-Rotated maps (non-zero origin yaw) are rejected: tandem grids are axis aligned.
+Rotated maps (non-zero origin yaw) are rejected, never rotated: tandem grids are axis
+aligned, and a yaw that is a multiple of 90 degrees is not exact in floating point.
+
+Images of more than ``MAX_IMAGE_PIXELS`` pixels are refused from their header, before any
+pixel is decoded.
+
+``save_map`` writes ``PREFIX.yaml`` + ``PREFIX.pgm`` as map_saver does (free 254, occupied
+0, unknown 205, ``occupied_thresh: 0.65``, ``free_thresh: 0.196``), which reads back
+identically here and in map_server.
 """
 
 from __future__ import annotations
 
+import io
 import math
+import struct
 from collections.abc import Callable
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 import numpy.typing as npt
 import yaml
+from PIL import Image, UnidentifiedImageError
 
 from gridmap.errors import MapError
 from gridmap.occupancy import OccupancyMap
 from protocol.grid import FREE, OCCUPIED, UNKNOWN, GridGeometry
 
-__all__ = ["load_map", "parse_map", "parse_pgm"]
+__all__ = ["MAX_IMAGE_PIXELS", "SAVE_FORMATS", "load_map", "parse_map", "save_map"]
+
+#: Largest image read, in pixels (an 8192 x 8192 map: 410 m square at 5 cm). Decoding it
+#: peaks near 1 GB for RGBA; it also stays under Pillow's DecompressionBombWarning
+#: threshold (89.5 Mpx), so this limit, with its message, is the one a user meets.
+MAX_IMAGE_PIXELS = 8192 * 8192
+#: Image formats ``save_map`` writes: the lossless ones Nav2's map_saver recommends.
+SAVE_FORMATS = ("pgm", "png", "bmp")
 
 _REQUIRED_KEYS = ("image", "resolution", "origin", "negate", "occupied_thresh", "free_thresh")
 _MODES = ("trinary", "scale", "raw")
+_OPAQUE = 255
+# map_saver's pixel values and the thresholds it writes with them (ROS 1 map_saver.cpp; Nav2
+# writes the same fixed thresholds for trinary maps).
+_SAVED_FREE, _SAVED_OCCUPIED, _SAVED_UNKNOWN = 254, 0, 205
+_SAVED_OCCUPIED_THRESH, _SAVED_FREE_THRESH = 0.65, 0.196
+_PILLOW_FORMATS = {"pgm": "PPM", "png": "PNG", "bmp": "BMP"}
+# What Pillow raises on a damaged file, besides the decompression-bomb guard.
+_DECODE_ERRORS = (OSError, SyntaxError, ValueError, EOFError, struct.error)
 
 
-def parse_pgm(data: bytes, *, name: str = "<pgm>") -> tuple[npt.NDArray[np.uint16], int]:
-    """Parse a binary (P5, 8- or 16-bit) or ASCII (P2) PGM image.
+@dataclass(frozen=True, slots=True)
+class _Pixels:
+    """An image reduced to what map_server reads: colour sums, alpha, sample scale."""
 
-    Args:
-        data: the whole file.
-        name: used in error messages.
-
-    Returns:
-        The pixels as ``(height, width)`` in image order (row 0 at the top) and the maxval.
-
-    Raises:
-        MapError: bad magic, malformed header, truncated data or pixels above maxval.
-    """
-    magic = data[:2]
-    if magic not in (b"P5", b"P2"):
-        raise MapError(
-            f"{name}: bad magic {magic!r}; expected a PGM image starting with b'P5' or b'P2'"
-        )
-    pos = 2
-    header: list[int] = []
-    while len(header) < 3:
-        pos = _skip_space_and_comments(data, pos)
-        start = pos
-        while pos < len(data) and data[pos : pos + 1].isdigit():
-            pos += 1
-        if start == pos:
-            what = ("width", "height", "maxval")[len(header)]
-            if pos >= len(data):
-                raise MapError(f"{name}: truncated PGM header, missing {what}")
-            raise MapError(
-                f"{name}: PGM {what} must be a decimal integer, found {data[pos : pos + 10]!r}"
-            )
-        header.append(int(data[start:pos]))
-    width, height, maxval = header
-    if width <= 0 or height <= 0:
-        raise MapError(f"{name}: PGM size must be > 0, got {width} x {height}")
-    if not 0 < maxval < 65536:
-        raise MapError(f"{name}: PGM maxval must be in 1..65535, got {maxval}")
-    count = width * height
-    if magic == b"P5":
-        # Exactly one whitespace byte separates maxval from the raster (Netpbm PGM spec).
-        if pos >= len(data) or not data[pos : pos + 1].isspace():
-            raise MapError(f"{name}: truncated PGM, no raster after the header")
-        pos += 1
-        depth = 1 if maxval < 256 else 2
-        available = (len(data) - pos) // depth
-        if available < count:
-            raise MapError(
-                f"{name}: truncated PGM, {width} x {height} needs {count * depth} raster bytes, "
-                f"found {len(data) - pos}"
-            )
-        dtype = np.dtype(np.uint8) if depth == 1 else np.dtype(">u2")
-        pixels = np.frombuffer(data, dtype=dtype, count=count, offset=pos).astype(np.uint16)
-    else:
-        tokens = _strip_comments(data[pos:]).split()
-        if len(tokens) < count:
-            raise MapError(
-                f"{name}: truncated PGM, {width} x {height} needs {count} values, "
-                f"found {len(tokens)}"
-            )
-        try:
-            values = np.array([int(t) for t in tokens[:count]], dtype=np.int64)
-        except ValueError as exc:
-            raise MapError(f"{name}: P2 PGM pixel values must be decimal integers") from exc
-        pixels = values.astype(np.uint16)
-        if (values < 0).any():
-            raise MapError(f"{name}: P2 PGM pixel values must be >= 0")
-    if int(pixels.max()) > maxval:
-        raise MapError(f"{name}: PGM pixel value {int(pixels.max())} exceeds maxval {maxval}")
-    return pixels.reshape(height, width), maxval
+    colour_sum: npt.NDArray[np.integer[Any]]
+    colours: int
+    alpha: npt.NDArray[np.uint8] | None
+    maxval: int
 
 
 def load_map(yaml_path: str | Path) -> OccupancyMap:
-    """Load a ROS map_server map; the YAML's ``image`` is relative to the YAML file.
+    """Load a ROS map_server map.
+
+    The YAML's ``image`` is relative to the YAML's folder unless it is an absolute path.
 
     Raises:
         MapError: missing or malformed YAML or image (see the module docstring for rules).
@@ -121,10 +97,15 @@ def load_map(yaml_path: str | Path) -> OccupancyMap:
         raise MapError(f"map YAML not found: {path}")
 
     def read_image(image: str) -> tuple[bytes, str]:
-        image_path = path.parent / image
+        image_path = Path(image) if Path(image).is_absolute() else path.parent / image
+        if image_path.is_dir():
+            raise MapError(f"{path}: image {image!r} is a folder ({image_path}), not a file")
         if not image_path.is_file():
             raise MapError(f"{path}: image {image!r} not found (looked for {image_path})")
-        return image_path.read_bytes(), str(image_path)
+        try:
+            return image_path.read_bytes(), str(image_path)
+        except OSError as exc:
+            raise MapError(f"{path}: cannot read image {image_path}: {exc.strerror}") from exc
 
     try:
         text = path.read_text(encoding="utf-8")
@@ -138,6 +119,17 @@ def load_map(yaml_path: str | Path) -> OccupancyMap:
 def parse_map(
     text: str, read_image: Callable[[str], tuple[bytes, str]], *, name: str
 ) -> OccupancyMap:
+    """Parse a map YAML and the image it names.
+
+    Args:
+        text: the YAML document.
+        read_image: given the YAML's ``image`` value, returns the file's bytes and a name
+            for error messages; raises MapError if there is no such file.
+        name: the YAML's name in error messages.
+
+    Raises:
+        MapError: missing or malformed keys or image (see the module docstring for rules).
+    """
     try:
         doc: Any = yaml.safe_load(text)
     except yaml.YAMLError as exc:
@@ -178,24 +170,177 @@ def parse_map(
     if mode not in _MODES:
         raise MapError(f"{name}: 'mode' must be one of {', '.join(_MODES)}, got {mode!r}")
     data, image_name = read_image(image)
-    pixels, maxval = parse_pgm(data, name=image_name)
-    shade = pixels.astype(np.float64) / maxval
-    if mode == "raw":
-        raw = np.rint(shade * 255.0)
-        p = raw / 100.0
-        cells = _threshold(p, occupied_thresh, free_thresh)
-        cells[raw == 0] = FREE
-        cells[raw == 100] = OCCUPIED
-        cells[raw > 100] = UNKNOWN
-    else:
-        p = shade if negate else 1.0 - shade
-        cells = _threshold(p, occupied_thresh, free_thresh)
+    pixels = _decode(data, name=image_name)
+    cells = _cells(
+        pixels, mode=mode, negate=bool(negate), occupied=occupied_thresh, free=free_thresh
+    )
     height, width = cells.shape
     geometry = GridGeometry(
         width=width, height=height, resolution_m=resolution, origin_x_m=ox, origin_y_m=oy
     )
     # The image's top row is the map's far edge: flip so that row 0 touches the origin.
     return OccupancyMap(geometry=geometry, cells=np.ascontiguousarray(cells[::-1]))
+
+
+def save_map(
+    occupancy: OccupancyMap, prefix: str | Path, *, image_format: str = "pgm"
+) -> tuple[Path, Path]:
+    """Write ``PREFIX.yaml`` and ``PREFIX.<image_format>`` as map_server's map_saver does.
+
+    Free cells are 254, occupied 0 and unknown 205; the YAML names the image relative to
+    itself and holds ``mode: trinary``, ``negate: 0``, ``occupied_thresh: 0.65`` and
+    ``free_thresh: 0.196``, so map_server and ``load_map`` read the same grid back (the
+    geometry's ``frame`` is not stored: map_server maps are in ``map``).
+
+    Args:
+        occupancy: the grid to save.
+        prefix: path without extension; existing files are replaced.
+        image_format: one of ``SAVE_FORMATS``.
+
+    Returns:
+        The paths of the YAML and of the image written.
+
+    Raises:
+        MapError: an unknown image format, or the files cannot be written.
+    """
+    fmt = image_format.lower()
+    if fmt not in SAVE_FORMATS:
+        raise MapError(
+            f"image_format must be one of {', '.join(SAVE_FORMATS)}, got {image_format!r}"
+        )
+    base = Path(prefix)
+    if base.name in ("", ".", ".."):
+        raise MapError(f"map prefix must end in a file name such as 'maps/floor1', got {prefix!r}")
+    image_path = base.with_name(f"{base.name}.{fmt}")
+    yaml_path = base.with_name(f"{base.name}.yaml")
+    cells = occupancy.cells
+    pixels = np.full(cells.shape, _SAVED_UNKNOWN, dtype=np.uint8)
+    pixels[cells == FREE] = _SAVED_FREE
+    pixels[cells == OCCUPIED] = _SAVED_OCCUPIED
+    geometry = occupancy.geometry
+    doc = {
+        "image": image_path.name,
+        "mode": "trinary",
+        "resolution": float(geometry.resolution_m),
+        "origin": [float(geometry.origin_x_m), float(geometry.origin_y_m), 0.0],
+        "negate": 0,
+        "occupied_thresh": _SAVED_OCCUPIED_THRESH,
+        "free_thresh": _SAVED_FREE_THRESH,
+    }
+    try:
+        # Image row 0 is the far edge of the map (see parse_map).
+        Image.fromarray(np.ascontiguousarray(pixels[::-1])).save(
+            image_path, format=_PILLOW_FORMATS[fmt]
+        )
+        # Floats are written in their shortest exact form, so the geometry reads back equal.
+        yaml_path.write_text(
+            yaml.safe_dump(doc, sort_keys=False, default_flow_style=None), encoding="utf-8"
+        )
+    except OSError as exc:
+        raise MapError(f"cannot write map {base}: {exc}") from exc
+    return yaml_path, image_path
+
+
+def _decode(data: bytes, *, name: str) -> _Pixels:
+    """Decode an image with Pillow into colour sums and alpha, checking size first."""
+    if not data:
+        raise MapError(f"{name}: image file is empty (0 bytes)")
+    try:
+        image = Image.open(io.BytesIO(data))
+    except UnidentifiedImageError as exc:
+        raise MapError(
+            f"{name}: not an image format Pillow can read (file starts {data[:8]!r}); "
+            "use PGM, PNG, BMP, JPEG or TIFF"
+        ) from exc
+    except (Image.DecompressionBombError, Image.DecompressionBombWarning) as exc:
+        raise MapError(
+            f"{name}: image too large ({exc}); the limit is {MAX_IMAGE_PIXELS} pixels"
+        ) from exc
+    except _DECODE_ERRORS as exc:
+        raise MapError(f"{name}: damaged image header, cannot decode it ({exc})") from exc
+    with image:
+        width, height = image.size
+        if width <= 0 or height <= 0:
+            raise MapError(f"{name}: image size must be > 0, got {width} x {height}")
+        if width * height > MAX_IMAGE_PIXELS:
+            raise MapError(
+                f"{name}: image is {width} x {height} = {width * height} pixels, over the "
+                f"limit of {MAX_IMAGE_PIXELS}; crop or downsample the map"
+            )
+        try:
+            image.load()
+            return _pixels(image, name=name)
+        except MemoryError as exc:
+            raise MapError(f"{name}: not enough memory to decode {width} x {height}") from exc
+        except (Image.DecompressionBombError, Image.DecompressionBombWarning) as exc:
+            raise MapError(f"{name}: image too large ({exc})") from exc
+        except _DECODE_ERRORS as exc:
+            raise MapError(f"{name}: damaged or truncated image, cannot decode it ({exc})") from exc
+
+
+def _pixels(image: Image.Image, *, name: str) -> _Pixels:
+    """Colour sums and alpha of a loaded image, colour resolved as map_server sees it."""
+    mode = image.mode
+    if mode in ("I;16", "I;16L", "I;16B", "I;16N") or (
+        # Pillow opens 16-bit PGM (and PNG, in some versions) as 32-bit "I".
+        mode == "I" and image.format in ("PPM", "PNG")
+    ):
+        grey16 = np.asarray(image)
+        if mode == "I" and grey16.size and (grey16.min() < 0 or grey16.max() > 65535):
+            raise MapError(f"{name}: 16-bit image has samples outside 0..65535")
+        return _Pixels(colour_sum=grey16, colours=1, alpha=None, maxval=65535)
+    if mode in ("I", "F"):
+        raise MapError(
+            f"{name}: {'32-bit integer' if mode == 'I' else 'floating-point'} pixels are not a "
+            "map image; save the map with 8 or 16 bits per sample"
+        )
+    transparent = "transparency" in image.info
+    if mode in ("1", "L") and not transparent:
+        grey = np.asarray(image.convert("L") if mode == "1" else image)
+        return _Pixels(colour_sum=grey, colours=1, alpha=None, maxval=255)
+    if mode in ("L", "LA", "La"):
+        grey_alpha = np.asarray(image.convert("LA"))
+        return _Pixels(
+            colour_sum=grey_alpha[..., 0], colours=1, alpha=grey_alpha[..., 1], maxval=255
+        )
+    has_alpha = transparent or mode in ("RGBA", "RGBa", "PA")
+    try:
+        rgb = np.asarray(image.convert("RGBA" if has_alpha else "RGB"))
+    except ValueError as exc:
+        raise MapError(f"{name}: cannot convert {mode} pixels to colour ({exc})") from exc
+    return _Pixels(
+        colour_sum=rgb[..., :3].sum(axis=2, dtype=np.uint16),
+        colours=3,
+        alpha=rgb[..., 3] if has_alpha else None,
+        maxval=255,
+    )
+
+
+def _cells(
+    pixels: _Pixels, *, mode: str, negate: bool, occupied: float, free: float
+) -> npt.NDArray[np.int8]:
+    """Apply the map_server value interpretation (module docstring) to decoded pixels."""
+    key: npt.NDArray[np.integer[Any]] = pixels.colour_sum
+    channels = pixels.colours
+    if mode == "trinary" and pixels.alpha is not None:
+        # Alpha is a fourth channel of the mean; a grey value stands for three equal channels.
+        key = key.astype(np.uint16) * (3 // pixels.colours) + pixels.alpha
+        channels = 4
+    # Every possible key gets its cell once; the image is then one table look-up.
+    mean = np.arange(channels * pixels.maxval + 1, dtype=np.float64) / channels
+    if mode == "raw":
+        value = np.floor(mean / pixels.maxval * 255.0 + 0.5)
+        table = _threshold(value / 100.0, occupied, free)
+        table[value == 0] = FREE
+        table[value == 100] = OCCUPIED
+        table[value > 100] = UNKNOWN
+    else:
+        p = mean / pixels.maxval if negate else (pixels.maxval - mean) / pixels.maxval
+        table = _threshold(p, occupied, free)
+    cells: npt.NDArray[np.int8] = table[key]
+    if mode == "scale" and pixels.alpha is not None:
+        cells[pixels.alpha != _OPAQUE] = UNKNOWN
+    return cells
 
 
 def _threshold(
@@ -214,20 +359,3 @@ def _number(value: object, key: str, name: str) -> float:
     if not math.isfinite(number):
         raise MapError(f"{name}: '{key}' must be finite, got {value!r}")
     return number
-
-
-def _skip_space_and_comments(data: bytes, pos: int) -> int:
-    while pos < len(data):
-        byte = data[pos : pos + 1]
-        if byte.isspace():
-            pos += 1
-        elif byte == b"#":
-            end = data.find(b"\n", pos)
-            pos = len(data) if end < 0 else end + 1
-        else:
-            break
-    return pos
-
-
-def _strip_comments(body: bytes) -> bytes:
-    return b"\n".join(line.split(b"#", 1)[0] for line in body.split(b"\n"))

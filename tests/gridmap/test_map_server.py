@@ -11,12 +11,13 @@ import pytest
 import yaml
 
 from gridmap.errors import GridMapError, MapError
-from gridmap.map_server import load_map, parse_pgm
+from gridmap.map_server import load_map
 from gridmap.occupancy import OccupancyMap, reachable_free
 from protocol.grid import FREE, OCCUPIED, UNKNOWN, GridGeometry
 from sims.worlds import DEFAULT_WORLD, load_world, world_names
+from tests.conftest import TEST_DATA
 
-SHARED_MAPS = Path(__file__).resolve().parents[2] / ".." / "shared" / "data" / "maps"
+SHARED_MAPS = TEST_DATA / "maps"
 BUILT_IN = ("room_with_corner", "loop_with_corridor", "corridor", "aws_small_house", "nav2_depot")
 
 
@@ -102,11 +103,11 @@ def test_ascii_pgm_with_comments(tmp_path: Path) -> None:
     assert cells.tolist() == [[OCCUPIED, FREE, UNKNOWN]]
 
 
-def test_header_comment_in_binary_pgm() -> None:
+def test_header_comment_in_binary_pgm(tmp_path: Path) -> None:
     """A comment line between magic and size is skipped in P5 images."""
-    pixels, maxval = parse_pgm(pgm_p5(np.array([[1, 2], [3, 4]]), comment=True))
-    assert maxval == 255
-    assert pixels.tolist() == [[1, 2], [3, 4]]
+    image = pgm_p5(np.array([[0, 254], [205, 0]]), comment=True)
+    cells = load_map(write_map(tmp_path, image_bytes=image)).cells
+    assert cells.tolist() == [[UNKNOWN, OCCUPIED], [OCCUPIED, FREE]]
 
 
 def test_raw_mode_uses_values_directly(tmp_path: Path) -> None:
@@ -140,45 +141,45 @@ def test_missing_image_is_reported(tmp_path: Path) -> None:
 def test_truncated_binary_pgm_is_reported(tmp_path: Path) -> None:
     """A P5 raster shorter than width*height raises MapError."""
     image = pgm_p5(np.full((3, 3), 254))[:-2]
-    with pytest.raises(MapError, match="truncated PGM"):
+    with pytest.raises(MapError, match="truncated"):
         load_map(write_map(tmp_path, image_bytes=image))
 
 
-def test_truncated_sixteen_bit_pgm_is_reported() -> None:
+def test_truncated_sixteen_bit_pgm_is_reported(tmp_path: Path) -> None:
     """A 16-bit raster with an odd byte short raises MapError."""
     image = pgm_p5(np.full((2, 2), 1000), maxval=1000)[:-1]
-    with pytest.raises(MapError, match="truncated PGM"):
-        parse_pgm(image)
+    with pytest.raises(MapError, match="truncated"):
+        load_map(write_map(tmp_path, image_bytes=image))
 
 
-def test_truncated_ascii_pgm_is_reported() -> None:
+def test_truncated_ascii_pgm_is_reported(tmp_path: Path) -> None:
     """A P2 image with too few values raises MapError."""
-    with pytest.raises(MapError, match="truncated PGM"):
-        parse_pgm(b"P2\n2 2\n255\n1 2 3\n")
+    with pytest.raises(MapError, match="not enough image data"):
+        load_map(write_map(tmp_path, image_bytes=b"P2\n2 2\n255\n1 2 3\n"))
 
 
-def test_truncated_header_is_reported() -> None:
+def test_truncated_header_is_reported(tmp_path: Path) -> None:
     """A header that stops before maxval raises MapError."""
-    with pytest.raises(MapError, match="missing maxval"):
-        parse_pgm(b"P5\n2 2\n")
+    with pytest.raises(MapError, match="damaged"):
+        load_map(write_map(tmp_path, image_bytes=b"P5\n2 2\n"))
 
 
-def test_bad_magic_is_reported(tmp_path: Path) -> None:
-    """A file that is not PGM (here a PNG signature) raises MapError."""
-    with pytest.raises(MapError, match="bad magic"):
+def test_bare_png_signature_is_reported(tmp_path: Path) -> None:
+    """A file holding only a PNG signature raises MapError."""
+    with pytest.raises(MapError, match="not an image format Pillow can read"):
         load_map(write_map(tmp_path, image_bytes=b"\x89PNG\r\n\x1a\n"))
 
 
-def test_pixel_above_maxval_is_reported() -> None:
+def test_pixel_above_maxval_is_reported(tmp_path: Path) -> None:
     """A pixel larger than maxval raises MapError."""
-    with pytest.raises(MapError, match="exceeds maxval"):
-        parse_pgm(b"P2\n2 1\n100\n50 101\n")
+    with pytest.raises(MapError, match="too large"):
+        load_map(write_map(tmp_path, image_bytes=b"P2\n2 1\n100\n50 101\n"))
 
 
-def test_zero_size_is_reported() -> None:
+def test_zero_size_is_reported(tmp_path: Path) -> None:
     """A 0-wide image raises MapError."""
-    with pytest.raises(MapError, match="size must be > 0"):
-        parse_pgm(b"P5\n0 2\n255\n")
+    with pytest.raises(MapError, match="not an image format"):
+        load_map(write_map(tmp_path, image_bytes=b"P5\n0 2\n255\n"))
 
 
 def test_missing_keys_are_listed(tmp_path: Path) -> None:
@@ -356,8 +357,8 @@ def test_reachable_free_rejects_a_blocked_start() -> None:
 
 
 def shared_yamls() -> list[Path]:
-    """Every map YAML in the shared data folder (empty if it is absent)."""
-    return sorted(SHARED_MAPS.glob("**/*.yaml")) if SHARED_MAPS.is_dir() else []
+    """Every map YAML in the repository's test data folder."""
+    return sorted(SHARED_MAPS.glob("**/*.yaml"))
 
 
 @pytest.mark.parametrize("path", shared_yamls(), ids=lambda p: f"{p.parent.name}/{p.stem}")
@@ -369,9 +370,7 @@ def test_every_shared_map_loads(path: Path) -> None:
 
 
 def test_shared_maps_folder_present() -> None:
-    """The shared map folder is there (otherwise the parametrised test above is empty)."""
-    if not SHARED_MAPS.is_dir():
-        pytest.skip("shared map data is absent")
+    """The test map folder holds maps (otherwise the parametrised test above is empty)."""
     assert shared_yamls()
 
 
@@ -394,8 +393,6 @@ def test_built_in_world_loads_with_provenance(name: str) -> None:
 def test_built_in_world_matches_the_shared_map() -> None:
     """The packaged default world is the same grid as its shared source."""
     source = SHARED_MAPS / "explore_bench" / f"{DEFAULT_WORLD}.yaml"
-    if not source.is_file():
-        pytest.skip("shared map data is absent")
     assert load_world(DEFAULT_WORLD) == load_map(source)
 
 
