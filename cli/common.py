@@ -19,12 +19,10 @@ from types import FrameType
 
 from agents.errors import AgentError
 from coordinator.errors import CoordinatorError
-from experiments.errors import ExperimentError
 from gridmap.errors import GridMapError
 from gridmap.map_server import load_map
 from gridmap.occupancy import OccupancyMap
 from protocol.errors import ProtocolError
-from sims.errors import SimError
 
 __all__ = [
     "USER_ERRORS",
@@ -49,15 +47,14 @@ class CliError(Exception):
     """A command-line value that is well formed but cannot be used (an unwritable folder)."""
 
 
-#: Every package's root error: what a command reports as a user error (exit 2).
+#: The root errors of the packages a deployed process uses: what a command reports as a user
+#: error (exit 2). Simulation commands add sims' and experiments' roots (``SIM_ERRORS``).
 USER_ERRORS: tuple[type[Exception], ...] = (
     CliError,
     ProtocolError,
     GridMapError,
     AgentError,
     CoordinatorError,
-    SimError,
-    ExperimentError,
 )
 
 

@@ -29,8 +29,13 @@ from cli.common import (
 )
 from coordinator.allocation import ALLOCATORS
 from coordinator.services.exploration import RunResult
+from experiments.errors import ExperimentError
+from sims.errors import SimError
 from sims.fleet import ExploreScenario
 from sims.worlds import DEFAULT_WORLD
+
+#: User errors of the simulation commands (exit 2, no traceback).
+SIM_ERRORS = (*USER_ERRORS, SimError, ExperimentError)
 
 #: Modules with a ``register(subparsers)`` that adds their sub-commands.
 COMMAND_MODULES = (
@@ -76,9 +81,18 @@ def _register_explore(subparsers: argparse._SubParsersAction[argparse.ArgumentPa
     parser.add_argument(
         "--max-iterations", type=int, default=defaults.max_iterations, help="stop after this many"
     )
-    parser.add_argument("--robot-radius-m", type=float, default=defaults.robot_radius_m)
-    parser.add_argument("--speed-mps", type=float, default=defaults.speed_mps)
-    parser.add_argument("--laser-range-m", type=float, default=defaults.laser_range_m)
+    parser.add_argument(
+        "--robot-radius-m",
+        type=float,
+        default=defaults.robot_radius_m,
+        help="UGV radius: paths keep this far from walls",
+    )
+    parser.add_argument(
+        "--speed-mps", type=float, default=defaults.speed_mps, help="UGV speed in m/s"
+    )
+    parser.add_argument(
+        "--laser-range-m", type=float, default=defaults.laser_range_m, help="laser range in m"
+    )
     parser.add_argument(
         "--horizon-m",
         type=float,
@@ -234,7 +248,7 @@ def main(argv: Sequence[str] | None = None) -> int:
             explored: int = _run_explore(args, words)
             return explored
         code: int = args.func(args)
-    except USER_ERRORS as exc:
+    except SIM_ERRORS as exc:
         return fail("tandem-sim", exc)
     except KeyboardInterrupt:
         return fail("tandem-sim", "interrupted")

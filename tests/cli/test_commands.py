@@ -1,0 +1,207 @@
+"""Commands as a user meets them: help, version, settings files, early checks, signals."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from cli import coordinator as coordinator_cli
+from cli import router as router_cli
+from cli.sim import build_parser
+from cli.sim import main as sim_main
+from gridmap.map_server import load_map
+from sims.worlds import world_names
+from tests.sims.small_world import write_two_rooms
+
+REPO = Path(__file__).resolve().parents[2]
+
+
+def _env() -> dict[str, str]:
+    """The environment of a child process that imports this checkout."""
+    return {**os.environ, "PYTHONPATH": str(REPO)}
+
+
+def _sub_parser(parser: argparse.ArgumentParser, name: str) -> argparse.ArgumentParser:
+    for action in parser._actions:
+        if isinstance(action, argparse._SubParsersAction):
+            chosen: argparse.ArgumentParser = action.choices[name]
+            return chosen
+    raise AssertionError(f"no sub-command {name}")
+
+
+def _undocumented(parser: argparse.ArgumentParser) -> list[str]:
+    return [
+        "/".join(a.option_strings)
+        for a in parser._actions
+        if a.option_strings and not a.help and "--help" not in a.option_strings
+    ]
+
+
+@pytest.mark.parametrize(
+    "parser",
+    [
+        _sub_parser(build_parser(), "explore"),
+        coordinator_cli.build_parser(),
+        router_cli.build_parser(),
+    ],
+    ids=["tandem-sim explore", "tandem-coordinator", "tandem-router"],
+)
+def test_every_flag_has_help_and_shows_its_default(parser: argparse.ArgumentParser) -> None:
+    """Each flag has a help line, and the help shows the defaults."""
+    assert _undocumented(parser) == []
+    assert "(default:" in parser.format_help()
+
+
+def test_version(capsys: pytest.CaptureFixture[str]) -> None:
+    """--version prints the program and the installed version, and exits 0."""
+    with pytest.raises(SystemExit) as stop:
+        sim_main(["--version"])
+    assert stop.value.code == 0
+    assert capsys.readouterr().out.startswith("tandem-sim ")
+
+
+def test_list_worlds(capsys: pytest.CaptureFixture[str]) -> None:
+    """--list-worlds prints every built-in world, one a line."""
+    with pytest.raises(SystemExit):
+        sim_main(["explore", "--list-worlds"])
+    assert capsys.readouterr().out.split() == world_names()
+
+
+def test_out_that_is_a_file_fails_before_the_run(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    """--out naming a file exits 2 at once with tandem-sim: error: on stderr."""
+    taken = tmp_path / "taken"
+    taken.write_text("")
+    started = time.monotonic()
+    assert sim_main(["explore", "--out", str(taken), "--no-progress"]) == 2
+    assert time.monotonic() - started < 5.0
+    err = capsys.readouterr().err
+    assert err.startswith("tandem-sim: error: --out") and "is a file" in err
+
+
+def test_settings_file_sets_the_scenario_and_flags_override(tmp_path: Path) -> None:
+    """A --settings TOML gives the scenario; a flag on the command line wins over it."""
+    world = write_two_rooms(tmp_path)
+    settings = tmp_path / "scenario.toml"
+    settings.write_text(f'world = "{world}"\nugvs = 1\nmax_iterations = 2\nseed = 4\n')
+    out = tmp_path / "out"
+    code = sim_main(
+        ["explore", "--settings", str(settings), "--seed", "5", "--out", str(out), "--no-progress"]
+    )
+    summary = json.loads((out / "summary.json").read_text())
+    assert code == 1 and summary["stopped"] == "max_iterations"
+    assert summary["iterations"] == 2 and len(summary["agents"]) == 1
+    assert summary["seed"] == 5 and summary["world"] == str(world)
+
+
+def test_bad_settings_key_is_a_user_error(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    """An unknown key in --settings exits 2 and names the key."""
+    settings = tmp_path / "bad.toml"
+    settings.write_text('world = "corridor"\nugv_count = 3\n')
+    assert sim_main(["explore", "--settings", str(settings), "--out", str(tmp_path)]) == 2
+    assert "ugv_count" in capsys.readouterr().err
+
+
+def test_save_map_writes_a_map_that_reads_back_as_the_run_map(tmp_path: Path) -> None:
+    """--save-map PREFIX writes map_server YAML + PGM equal to the merged map."""
+    world = write_two_rooms(tmp_path)
+    out, prefix = tmp_path / "out", tmp_path / "maps" / "merged"
+    code = sim_main(
+        [
+            *("explore", "--world", str(world), "--ugv", "2", "--out", str(out)),
+            *("--no-progress", "--save-map", str(prefix)),
+        ]
+    )
+    assert code == 0
+    saved = load_map(prefix.with_suffix(".yaml"))
+    truth = load_map(world)
+    assert saved.geometry == truth.geometry
+    known = saved.cells != -1
+    assert known.mean() > 0.9
+    assert np.array_equal(saved.cells[known], truth.cells[known])
+
+
+def test_coordinator_with_a_yaml_world_imports_no_simulator(tmp_path: Path) -> None:
+    """tandem-coordinator --world FILE.yaml runs (here: times out joining) without sims."""
+    world = write_two_rooms(tmp_path)
+    probe = (
+        "import sys; from cli.coordinator import main; "
+        f"code = main(['--world', {str(world)!r}, '--join-timeout-s', '0.3', "
+        "'-l', 'tcp/127.0.0.1:0']); "
+        "print(code, sorted(m for m in sys.modules if m.split('.')[0] == 'sims'))"
+    )
+    done = subprocess.run(
+        [sys.executable, "-c", probe],
+        capture_output=True,
+        text=True,
+        env=_env(),
+        timeout=60,
+        check=False,
+    )
+    assert done.stdout.strip() == "2 []", done.stderr
+    assert "tandem-coordinator: error: only 0 of 1 agents joined" in done.stderr
+
+
+def test_sigint_ends_explore_with_a_partial_summary(tmp_path: Path) -> None:
+    """SIGINT during an in-process run: exit 130, summary.json says stopped: signal."""
+    out = tmp_path / "out"
+    proc = subprocess.Popen(
+        [
+            *(sys.executable, "-m", "cli.sim", "explore", "--world", "nav2_depot", "--ugv", "1"),
+            *("--max-iterations", "100000", "--out", str(out), "--no-progress"),
+        ],
+        env=_env(),
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+    )
+    time.sleep(6.0)
+    assert proc.poll() is None, "the run ended before the signal could test anything"
+    proc.send_signal(signal.SIGINT)
+    _, err = proc.communicate(timeout=60)
+    summary = json.loads((out / "summary.json").read_text())
+    assert proc.returncode == 130, err.decode()
+    assert summary["completed"] is False and summary["stopped"] == "signal"
+    assert (out / "map.png").is_file()
+    assert b"Traceback" not in err
+
+
+def test_sigterm_to_a_process_fleet_ends_every_process(tmp_path: Path) -> None:
+    """SIGTERM to explore --processes: every child ends, a partial summary is written."""
+    out = tmp_path / "out"
+    proc = subprocess.Popen(
+        [
+            *(sys.executable, "-m", "cli.sim", "explore", "--world", "nav2_depot", "--ugv", "2"),
+            *("--processes", "--max-iterations", "100000", "--out", str(out), "--no-progress"),
+        ],
+        env=_env(),
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        start_new_session=True,
+    )
+    time.sleep(8.0)
+    assert proc.poll() is None, "the run ended before the signal could test anything"
+    proc.send_signal(signal.SIGTERM)
+    _, err = proc.communicate(timeout=60)
+    assert proc.returncode == 143, err.decode()
+    deadline = time.monotonic() + 10.0
+    while time.monotonic() < deadline:
+        try:
+            os.killpg(proc.pid, 0)
+        except ProcessLookupError:
+            break
+        time.sleep(0.1)
+    else:
+        pytest.fail("processes of the fleet survived SIGTERM")
+    assert json.loads((out / "summary.json").read_text())["stopped"] == "signal"
