@@ -35,7 +35,7 @@ from sims.fleet import ExploreScenario
 from sims.worlds import DEFAULT_WORLD
 
 #: User errors of the simulation commands (exit 2, no traceback).
-SIM_ERRORS = (*USER_ERRORS, SimError, ExperimentError)
+SIM_ERRORS: tuple[type[Exception], ...] = (*USER_ERRORS, SimError, ExperimentError)
 
 #: Modules with a ``register(subparsers)`` that adds their sub-commands.
 COMMAND_MODULES = (
