@@ -16,6 +16,7 @@ from cli.common import (
     stop_on_signals,
 )
 from protocol.bus import Bus, add_bus_arguments, bus_config_from_args
+from protocol.errors import ConnectInterruptedError
 from protocol.keys import alive_key
 
 DESCRIPTION = """\
@@ -48,11 +49,13 @@ def main(argv: Sequence[str] | None = None) -> int:
         args.listen = [DEFAULT_LISTEN]
     stop = stop_on_signals()
     try:
-        with Bus(bus_config_from_args(args)) as bus:
+        with Bus(bus_config_from_args(args), stop=stop) as bus:
             bus.declare_token(alive_key(args.fleet, "router", args.id, bus.zid))
             where = ", ".join(args.listen) if args.listen else ", ".join(args.connect)
             logging.getLogger(PROG).info("%s session up (%s)", args.mode, where or "no endpoint")
             stop.wait()
+    except ConnectInterruptedError:
+        pass  # stopped while waiting for a router: the signal's exit code below
     except USER_ERRORS as exc:
         return fail(PROG, exc)
     return stop.exit_code

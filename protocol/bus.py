@@ -13,6 +13,7 @@ from __future__ import annotations
 import argparse
 import json
 import logging
+import threading
 import time
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
@@ -23,7 +24,7 @@ from typing import Final, Literal
 import zenoh
 
 from protocol.config import load_config
-from protocol.errors import BusError
+from protocol.errors import BusError, ConnectInterruptedError
 from protocol.port import Envelope, EnvelopeKind, Inbox, QosClass
 
 __all__ = [
@@ -120,15 +121,19 @@ class BusConfig:
         """Load from a TOML file of field names (missing keys keep their defaults)."""
         return load_config(cls, path)
 
-    def to_zenoh(self) -> zenoh.Config:
-        """Build the Zenoh configuration (a ``--config`` file is the base, flags override)."""
+    def to_zenoh(self, *, connect_timeout_ms: int = -1) -> zenoh.Config:
+        """Build the Zenoh configuration (a ``--config`` file is the base, flags override).
+
+        ``connect_timeout_ms`` bounds how long opening waits for the connect endpoints
+        (-1: forever).
+        """
         try:
             conf = zenoh.Config.from_file(self.config_file) if self.config_file else zenoh.Config()
             conf.insert_json5("mode", json.dumps(self.mode))
             if self.connect:
                 conf.insert_json5("connect/endpoints", json.dumps(list(self.connect)))
                 # Clients and peers retry forever (DESIGN.md "Bus").
-                conf.insert_json5("connect/timeout_ms", "-1")
+                conf.insert_json5("connect/timeout_ms", str(connect_timeout_ms))
                 conf.insert_json5("connect/exit_on_failure", "false")
             if self.listen:
                 conf.insert_json5("listen/endpoints", json.dumps(list(self.listen)))
@@ -276,18 +281,50 @@ class _Handles:
     items: list[object] = field(default_factory=list)
 
 
+#: How long one attempt of a client to reach its router lasts before signals are looked at.
+CONNECT_ATTEMPT_MS = 500
+
+
+def _open(config: BusConfig, stop: threading.Event | None) -> zenoh.Session:
+    """``zenoh.open`` in attempts of CONNECT_ATTEMPT_MS for a client, so a stop is seen.
+
+    zenoh.open of a client blocks inside Zenoh until a router answers, and Python runs signal
+    handlers only between attempts; clients retry forever (DESIGN.md "Bus") unless stopped.
+    """
+    if config.mode != "client" or not config.connect:
+        try:
+            return zenoh.open(config.to_zenoh())
+        except zenoh.ZError as exc:
+            raise BusError(f"cannot open a {config.mode} session: {exc}") from exc
+    waited = False
+    while True:
+        if stop is not None and stop.is_set():
+            raise ConnectInterruptedError(f"stopped while waiting for {', '.join(config.connect)}")
+        try:
+            return zenoh.open(config.to_zenoh(connect_timeout_ms=CONNECT_ATTEMPT_MS))
+        except zenoh.ZError as exc:
+            if "connect" not in str(exc).lower():
+                raise BusError(f"cannot open a client session: {exc}") from exc
+            if not waited:
+                log.warning("waiting for a router at %s ...", ", ".join(config.connect))
+                waited = True
+
+
 class Bus:
     """An open Zenoh session; use as a context manager so it is always closed.
 
     It satisfies :class:`protocol.port.BusPort`, the part that services and agents use.
     """
 
-    def __init__(self, config: BusConfig) -> None:
+    def __init__(self, config: BusConfig, *, stop: threading.Event | None = None) -> None:
+        """Open the session; a client retries until its router answers or ``stop`` is set.
+
+        Raises:
+            BusError: the configuration is invalid or a router/peer session cannot open.
+            ConnectInterruptedError: ``stop`` was set while a client waited for its router.
+        """
         self.config = config
-        try:
-            self._session = zenoh.open(config.to_zenoh())
-        except zenoh.ZError as exc:
-            raise BusError(f"cannot open a {config.mode} session: {exc}") from exc
+        self._session = _open(config, stop)
         self._handles = _Handles()
         self._publishers: dict[str, Publisher] = {}
         self._closed = False

@@ -38,3 +38,7 @@ class KeyExprError(ProtocolError):
 
 class BusError(ProtocolError):
     """The Zenoh session could not be opened or configured, or refused an operation."""
+
+
+class ConnectInterruptedError(BusError):
+    """A client was told to stop (a signal, say) while it waited for its router."""

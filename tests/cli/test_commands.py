@@ -205,3 +205,24 @@ def test_sigterm_to_a_process_fleet_ends_every_process(tmp_path: Path) -> None:
     else:
         pytest.fail("processes of the fleet survived SIGTERM")
     assert json.loads((out / "summary.json").read_text())["stopped"] == "signal"
+
+
+@pytest.mark.parametrize(("signum", "code"), [(signal.SIGINT, 130), (signal.SIGTERM, 143)])
+def test_a_client_waiting_for_its_router_stops_on_a_signal(signum: int, code: int) -> None:
+    """tandem-router -m client with no router there says it waits, and stops on a signal."""
+    from sims.endpoints import free_loopback_endpoint
+
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "cli.router", "-m", "client", "-e", free_loopback_endpoint()],
+        env=_env(),
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+    )
+    assert proc.stderr is not None
+    line = proc.stderr.readline()  # the "waiting" line: the client is inside its wait
+    assert b"waiting for a router" in line
+    sent = time.monotonic()
+    proc.send_signal(signum)
+    proc.communicate(timeout=10)
+    assert proc.returncode == code
+    assert time.monotonic() - sent < 2.0
