@@ -19,7 +19,8 @@ import numpy as np
 from coordinator.tracking.local import LocalSolver
 from coordinator.tracking.model import TrackingProblem
 from coordinator.tracking.solver import TrackingSolution
-from sims.tracking_p2p import P2PConfig, P2PFleet, P2PSolver, free_loopback_endpoint
+from sims.endpoints import free_loopback_endpoint
+from sims.tracking_p2p import P2PConfig, P2PFleet, P2PSolver
 from sims.tracking_sim import TrackScenario, run_scenario
 
 

@@ -16,8 +16,9 @@ import numpy as np
 from coordinator.tracking import SOLVERS, SolverOptions, TrackingSolver
 from coordinator.tracking.errors import TrackingError
 from protocol.errors import ProtocolError
+from sims.endpoints import free_loopback_endpoint
 from sims.errors import SimError
-from sims.tracking_p2p import P2PConfig, P2PFleet, P2PSolver, free_loopback_endpoint
+from sims.tracking_p2p import P2PConfig, P2PFleet, P2PSolver
 from sims.tracking_sim import StepRecord, TrackScenario, run_scenario
 
 __all__ = ["register", "run"]

@@ -1,26 +1,22 @@
 """The local tracking algorithm run peer to peer over Zenoh, one bus session per robot.
 
-Composition root: it wires ``coordinator.tracking`` (robot records, views and the per-robot
-layered decision) into ``agents.tracking_peer`` (the synchronous flooding rounds). Each robot
-gets a client session on a loopback router and a worker thread; one planning step is
-``rounds_needed(h)`` rounds (3 h: the decision of a robot depends on robots up to 3 h hops
-away, see ``coordinator.tracking.layered``), after which every robot decides on the records
-it gathered. The result equals ``coordinator.tracking.local.run_local`` exactly, because the
-gathered records are exactly those of ``cut_view(problem, robot, 3 h)``.
+Composition root: it wires ``coordinator.tracking.records`` (robot records on the codec and
+the per-robot layered decision) into ``agents.tracking_peer`` (the synchronous flooding
+rounds). Each robot gets a client session on a loopback router and a worker thread; one
+planning step is ``rounds_needed(h)`` rounds (3 h: the decision of a robot depends on robots
+up to 3 h hops away, see ``coordinator.tracking.layered``), after which every robot decides
+on the records it gathered. The result equals ``coordinator.tracking.local.run_local``
+exactly, because the gathered records are exactly those of ``cut_view(problem, robot, 3 h)``.
 """
 
 from __future__ import annotations
 
 import contextlib
 import math
-import socket
 import time
-from collections.abc import Mapping, Sequence
+from collections.abc import Sequence
 from dataclasses import dataclass
 from types import TracebackType
-from typing import Any
-
-import msgpack
 
 from agents.tracking_peer import (
     FloodMode,
@@ -31,64 +27,19 @@ from agents.tracking_peer import (
     TrackingPeer,
 )
 from coordinator.tracking.errors import TrackingError
-from coordinator.tracking.layered import LocalDecision, local_decision
-from coordinator.tracking.model import Robot, TrackingProblem, covered_targets, wta_objective
+from coordinator.tracking.layered import LocalDecision
+from coordinator.tracking.model import TrackingProblem, covered_targets, wta_objective
+from coordinator.tracking.records import LayeredDecider, encode_robot
 from coordinator.tracking.solver import TrackingSolution
-from coordinator.tracking.views import merge_records, robot_record, rounds_needed
+from coordinator.tracking.views import rounds_needed
 from protocol.bus import Bus, BusConfig
+from protocol.errors import ProtocolError
 from sims.errors import TrackingRunError
 
-__all__ = [
-    "LayeredDecider",
-    "P2PConfig",
-    "P2PFleet",
-    "P2PSolver",
-    "P2PStep",
-    "decode_record",
-    "encode_record",
-    "free_loopback_endpoint",
-]
+__all__ = ["P2PConfig", "P2PFleet", "P2PSolver", "P2PStep"]
 
 #: Above this many sessions in one process, Zenoh's shared memory is turned off.
 _SHM_LIMIT = 200
-
-
-def free_loopback_endpoint() -> str:
-    """A loopback TCP endpoint on a port that was free a moment ago."""
-    with socket.socket() as probe:
-        probe.bind(("127.0.0.1", 0))
-        port = probe.getsockname()[1]
-    return f"tcp/127.0.0.1:{port}"
-
-
-def encode_record(robot: Robot) -> bytes:
-    """A robot's record as msgpack bytes (floats travel as exact doubles)."""
-    packed: bytes = msgpack.packb(robot_record(robot))
-    return packed
-
-
-def decode_record(data: bytes) -> dict[str, Any]:
-    """Inverse of ``encode_record``'s packing (the record mapping, not yet checked)."""
-    try:
-        rec = msgpack.unpackb(data, raw=False, strict_map_key=True)
-    except (ValueError, TypeError, msgpack.ExtraData, msgpack.FormatError) as exc:
-        raise TrackingError(f"a robot record is not valid msgpack: {exc}") from exc
-    if not isinstance(rec, dict):
-        raise TrackingError("a robot record must be a msgpack map")
-    return rec
-
-
-@dataclass(frozen=True, slots=True, kw_only=True)
-class LayeredDecider:
-    """Decides with the layered local algorithm on the view merged from the records."""
-
-    h: int
-    epsilon: float
-
-    def decide(self, own_id: str, records: Mapping[str, bytes]) -> LocalDecision:
-        """``local_decision`` of robot ``own_id`` on the merged view."""
-        view = merge_records(decode_record(records[k]) for k in sorted(records))
-        return local_decision(int(own_id), view, self.h, self.epsilon)
 
 
 @dataclass(frozen=True, slots=True, kw_only=True)
@@ -215,7 +166,8 @@ class P2PFleet:
         """Run one step on ``problem`` (its robots must be this fleet's robots).
 
         Raises:
-            TrackingRunError: A robot's round timed out or its thread failed.
+            TrackingRunError: A robot's round timed out, its thread failed, or a record it
+                received was malformed or inconsistent.
         """
         if tuple(r.robot_id for r in problem.robots) != self.robot_ids:
             raise TrackingRunError("the problem's robots differ from the fleet's robots")
@@ -233,7 +185,7 @@ class P2PFleet:
             self._workers[r.robot_id].submit(
                 StepInput(
                     step=step,
-                    record=encode_record(r),
+                    record=encode_robot(r),
                     neighbours=tuple(str(n) for n in graph[r.robot_id]),
                 )
             )
@@ -245,7 +197,7 @@ class P2PFleet:
         for rid in self.robot_ids:
             try:
                 res = self._workers[rid].result(budget)
-            except (TimeoutError, TrackingError) as exc:
+            except (TimeoutError, TrackingError, ProtocolError) as exc:
                 failed.append(f"robot {rid}: {exc}")
                 continue
             peers[rid] = res.stats
@@ -287,4 +239,6 @@ class P2PSolver:
             rounds=res.rounds,
             proven_optimal=False,
             fractional=res.x,
+            bytes_sent=res.bytes_sent,
+            bytes_received=res.bytes_received,
         )

@@ -11,6 +11,7 @@ from coordinator.tracking.model import (
     wta_objective,
 )
 from coordinator.tracking.readers import load_problem, write_problem
+from coordinator.tracking.records import LayeredDecider, decode_robot, encode_robot
 from coordinator.tracking.registry import SOLVERS, make_solver
 from coordinator.tracking.solver import (
     SolverFactory,
@@ -18,16 +19,11 @@ from coordinator.tracking.solver import (
     TrackingSolution,
     TrackingSolver,
 )
-from coordinator.tracking.views import (
-    cut_view,
-    flood_round,
-    merge_records,
-    robot_record,
-    rounds_needed,
-)
+from coordinator.tracking.views import cut_view, merge_records, rounds_needed
 
 __all__ = [
     "SOLVERS",
+    "LayeredDecider",
     "LocalDecision",
     "Primitive",
     "Robot",
@@ -41,13 +37,13 @@ __all__ = [
     "bottleneck_value",
     "covered_targets",
     "cut_view",
-    "flood_round",
+    "decode_robot",
+    "encode_robot",
     "fractional_bound",
     "load_problem",
     "local_decision",
     "make_solver",
     "merge_records",
-    "robot_record",
     "rounds_needed",
     "run_local",
     "write_problem",

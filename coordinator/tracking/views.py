@@ -1,34 +1,25 @@
-"""h-hop neighbourhood views for the local algorithm, and their assembly from messages.
+"""h-hop neighbourhood views for the local algorithm, and their assembly from records.
 
-A robot's *record* is what it knows about itself: its id, its primitives and the targets
-they sense with weights (``robot_record``, a JSON/msgpack-ready mapping). A *view* is the
+A robot's *record* is what it knows about itself: its ``Robot`` (id, primitives and the
+targets they sense with weights; on the wire, ``records.encode_robot``). A *view* is the
 ``TrackingProblem`` made of the records of all robots within ``radius`` hops in the
 communication graph (robots that share a target are neighbours), with the targets they
 sense. ``layered.local_decision`` needs radius ``rounds_needed(h) = 3 h``.
 
 Peer to peer, each synchronous round every robot sends every record it knows to its
-neighbours and merges what it receives (``flood_round``); after k rounds it holds exactly the
-records of robots within k hops, so ``merge_records`` of them equals ``cut_view(problem, i,
-k)``. Neighbours are known locally: a robot hears the robots that sense its targets.
+neighbours and merges what it receives; after k rounds it holds exactly the records of
+robots within k hops, so ``merge_records`` of them equals ``cut_view(problem, i, k)``.
+Neighbours are known locally: a robot hears the robots that sense its targets.
 """
 
 from __future__ import annotations
 
-from collections.abc import Iterable, Mapping
-from typing import Any
+from collections.abc import Iterable
 
 from coordinator.tracking.errors import TrackingError
-from coordinator.tracking.model import Primitive, Robot, TrackingProblem
+from coordinator.tracking.model import Robot, TrackingProblem
 
-__all__ = [
-    "cut_view",
-    "flood_round",
-    "hop_distances",
-    "merge_records",
-    "robot_from_record",
-    "robot_record",
-    "rounds_needed",
-]
+__all__ = ["cut_view", "hop_distances", "merge_records", "rounds_needed"]
 
 
 def rounds_needed(h: int) -> int:
@@ -65,56 +56,13 @@ def cut_view(problem: TrackingProblem, robot_id: int, radius: int) -> TrackingPr
     return _view_of(r for r in problem.robots if r.robot_id in keep)
 
 
-def robot_record(robot: Robot) -> dict[str, Any]:
-    """What a robot knows about itself, as a plain mapping."""
-    return {
-        "id": robot.robot_id,
-        "primitives": [
-            {"id": p.primitive_id, "robot_weight": p.robot_weight, "sensing": list(p.sensing)}
-            for p in robot.primitives
-        ],
-    }
-
-
-def robot_from_record(record: Mapping[str, Any]) -> Robot:
-    """Inverse of ``robot_record`` (raises TrackingError on a malformed record)."""
-    try:
-        prims = tuple(
-            Primitive(
-                primitive_id=int(p["id"]),
-                robot_weight=float(p["robot_weight"]),
-                sensing=tuple((int(t), float(c)) for t, c in p["sensing"]),
-            )
-            for p in record["primitives"]
-        )
-        return Robot(robot_id=int(record["id"]), primitives=prims)
-    except (KeyError, TypeError, ValueError) as exc:
-        raise TrackingError(f"malformed robot record: {exc!r}") from exc
-
-
-def merge_records(records: Iterable[Mapping[str, Any]]) -> TrackingProblem:
+def merge_records(records: Iterable[Robot]) -> TrackingProblem:
     """Assemble a view from records; the same robot twice must carry the same data."""
     robots: dict[int, Robot] = {}
-    for rec in records:
-        r = robot_from_record(rec)
+    for r in records:
         if r.robot_id in robots and robots[r.robot_id] != r:
             raise TrackingError(f"two different records for robot {r.robot_id}")
         robots[r.robot_id] = r
     if not robots:
         raise TrackingError("cannot build a view from no records")
     return _view_of(robots.values())
-
-
-def flood_round(
-    known: Mapping[int, Mapping[int, Mapping[str, Any]]],
-    neighbours: Mapping[int, Iterable[int]],
-) -> dict[int, dict[int, Mapping[str, Any]]]:
-    """One synchronous round: every robot merges the records its neighbours knew."""
-    out: dict[int, dict[int, Mapping[str, Any]]] = {}
-    for rid in sorted(known):
-        merged = dict(known[rid])
-        for n in sorted(neighbours[rid]):
-            for k, rec in known[n].items():
-                merged.setdefault(k, rec)
-        out[rid] = dict(sorted(merged.items()))
-    return out

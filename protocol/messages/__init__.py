@@ -28,6 +28,7 @@ from protocol.messages.fleet import (
 from protocol.messages.inspection import InspectionReport, Route
 from protocol.messages.mapping import LAYERS, MAX_DELTA_CELLS, Layer, MapDelta
 from protocol.messages.tracking import MAX_TRACK_BYTES, MAX_TRACK_RECORDS, TrackRound
+from protocol.messages_tracking import TrackRecord
 
 __all__ = [
     "AGENT_KINDS",
@@ -67,6 +68,7 @@ Message = (
     | InspectionReport
     | CoordStatus
     | TrackRound
+    | TrackRecord
 )
 MESSAGE_TYPES: Final[tuple[type[Message], ...]] = (
     Pose,
@@ -78,4 +80,5 @@ MESSAGE_TYPES: Final[tuple[type[Message], ...]] = (
     InspectionReport,
     CoordStatus,
     TrackRound,
+    TrackRecord,
 )

@@ -5,20 +5,12 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from coordinator.tracking.errors import TrackingError
 from coordinator.tracking.generator import random_instance
 from coordinator.tracking.local import run_local
 from coordinator.tracking.model import TrackingProblem
-from coordinator.tracking.views import robot_from_record, rounds_needed
+from coordinator.tracking.views import rounds_needed
 from sims.errors import TrackingRunError
-from sims.tracking_p2p import (
-    LayeredDecider,
-    P2PConfig,
-    P2PFleet,
-    P2PSolver,
-    decode_record,
-    encode_record,
-)
+from sims.tracking_p2p import P2PConfig, P2PFleet, P2PSolver
 
 
 def _instance(seed: int, robots: int, weighted: bool) -> TrackingProblem:
@@ -58,6 +50,8 @@ def test_solver_runs_consecutive_steps_on_different_problems(endpoint: str) -> N
     assert sa.chosen == run_local(a, 1, 0.1).chosen
     assert sb.chosen == run_local(b, 1, 0.1).chosen
     assert [s.step for s in solver.steps] == [0, 1]
+    assert sa.bytes_sent == solver.steps[0].bytes_sent > 0
+    assert sb.bytes_received == solver.steps[1].bytes_received > 0
 
 
 def test_fleet_refuses_a_problem_with_other_robots(endpoint: str) -> None:
@@ -68,25 +62,6 @@ def test_fleet_refuses_a_problem_with_other_robots(endpoint: str) -> None:
         pytest.raises(TrackingRunError, match="differ"),
     ):
         fleet.solve_step(prob, 0)
-
-
-def test_record_round_trip_is_exact() -> None:
-    """A weighted robot's record decodes to the identical robot view."""
-    prob = _instance(5, 4, weighted=True)
-    decider = LayeredDecider(h=1, epsilon=0.1)
-    records = {str(r.robot_id): encode_record(r) for r in prob.robots}
-    own = prob.robots[0].robot_id
-    got = decider.decide(str(own), records)
-    assert got.chosen in {p.primitive_id for p in prob.robots[0].primitives}
-    assert all(robot_from_record(decode_record(records[str(r.robot_id)])) == r for r in prob.robots)
-
-
-def test_garbage_record_is_a_tracking_error() -> None:
-    """Bytes that are not a msgpack map are refused with a TrackingError."""
-    with pytest.raises(TrackingError, match="msgpack"):
-        decode_record(b"\xc1")
-    with pytest.raises(TrackingError, match="map"):
-        decode_record(b"\x01")
 
 
 def test_config_rejects_resend_interval_above_its_cap() -> None:

@@ -3,8 +3,6 @@
 from __future__ import annotations
 
 import math
-from collections.abc import Mapping
-from typing import Any
 
 import numpy as np
 import pytest
@@ -16,14 +14,8 @@ from coordinator.tracking.errors import TrackingError
 from coordinator.tracking.generator import random_instance
 from coordinator.tracking.layered import LayeredLP, fractional_bound, local_decision
 from coordinator.tracking.local import bottleneck_value, run_local
-from coordinator.tracking.model import TrackingProblem
-from coordinator.tracking.views import (
-    cut_view,
-    flood_round,
-    merge_records,
-    robot_record,
-    rounds_needed,
-)
+from coordinator.tracking.model import Primitive, Robot, TrackingProblem
+from coordinator.tracking.views import cut_view, merge_records, rounds_needed
 from tests.coordinator.tracking.helpers import small
 
 
@@ -72,25 +64,17 @@ def test_local_never_violates_one_primitive_per_robot() -> None:
         p.validate_choice(run_local(p, 2, 0.1).chosen)
 
 
-def test_flooding_assembles_the_cut_view() -> None:
-    """After k rounds of record flooding each robot's merged records equal its k-hop view."""
-    p = _inst(42, True)
-    known: dict[int, dict[int, Mapping[str, Any]]] = {
-        r.robot_id: {r.robot_id: robot_record(r)} for r in p.robots
-    }
-    graph = p.communication_graph()
-    for k in range(1, 4):
-        known = flood_round(known, graph)
-        for r in p.robots:
-            assert merge_records(known[r.robot_id].values()) == cut_view(p, r.robot_id, k)
-
-
 def test_merge_rejects_conflicting_records() -> None:
     """Two different records for one robot id are refused."""
-    p = small(5, weighted=True)
-    a = robot_record(p.robots[0])
-    b = robot_record(p.robots[0])
-    b["primitives"][0]["robot_weight"] = 99.0
+    a = small(5, weighted=True).robots[0]
+    first = a.primitives[0]
+    b = Robot(
+        robot_id=a.robot_id,
+        primitives=(
+            Primitive(primitive_id=first.primitive_id, robot_weight=99.0, sensing=first.sensing),
+            *a.primitives[1:],
+        ),
+    )
     with pytest.raises(TrackingError, match="different records"):
         merge_records([a, b])
 
@@ -99,7 +83,7 @@ def test_decision_is_independent_of_record_order() -> None:
     """A view merged from records in reverse order gives the identical decision."""
     p = _inst(9, True)
     r0 = p.robots[0].robot_id
-    recs = [robot_record(r) for r in cut_view(p, r0, 6).robots]
+    recs = list(cut_view(p, r0, 6).robots)
     a = local_decision(r0, merge_records(recs), 2, 0.1)
     b = local_decision(r0, merge_records(reversed(recs)), 2, 0.1)
     assert a == b
