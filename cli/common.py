@@ -13,9 +13,11 @@ import math
 import signal
 import sys
 import threading
+import warnings
 from collections.abc import Sequence
 from pathlib import Path
 from types import FrameType
+from typing import Any
 
 from agents.errors import AgentError
 from coordinator.errors import CoordinatorError
@@ -27,6 +29,7 @@ from protocol.errors import ProtocolError
 __all__ = [
     "USER_ERRORS",
     "CliError",
+    "ConfigFile",
     "HelpFormatter",
     "ListWorlds",
     "StopSignal",
@@ -149,16 +152,51 @@ class ListWorlds(argparse.Action):
         parser.exit(0)
 
 
-def flags_given(argv: Sequence[str]) -> set[str]:
-    """Destinations of the long flags in ``argv`` (``--max-iterations`` -> ``max_iterations``).
+def flags_given(parser: argparse.ArgumentParser, argv: Sequence[str]) -> set[str]:
+    """Destinations of the options of ``parser`` written in ``argv`` (short or long).
 
-    Used to let a ``--settings`` file supply values that the command line does not override.
+    Used to let a ``--config`` file supply the values the command line does not override.
     """
-    return {
-        word[2:].split("=", 1)[0].replace("-", "_")
-        for word in argv
-        if word.startswith("--") and len(word) > 2
-    }
+    options = parser._option_string_actions
+    given: set[str] = set()
+    for word in argv:
+        action = options.get(word.split("=", 1)[0]) if word.startswith("-") else None
+        if action is not None:
+            given.add(action.dest)
+    return given
+
+
+class ConfigFile(argparse.Action):
+    """``--config FILE.toml``: the command's own settings (a ``...Config`` TOML file).
+
+    Before this release ``--config`` named the Zenoh json5 file, which is now
+    ``-c/--zenoh-config``; a ``--config`` that is not ``.toml`` still goes to Zenoh, with a
+    warning, for one release.
+    """
+
+    def __init__(self, option_strings: Sequence[str], dest: str, **kwargs: Any) -> None:
+        kwargs.setdefault("metavar", "FILE.toml")
+        kwargs.setdefault("default", None)
+        super().__init__(option_strings, dest, **kwargs)
+
+    def __call__(
+        self,
+        parser: argparse.ArgumentParser,
+        namespace: argparse.Namespace,
+        values: object,
+        option_string: str | None = None,
+    ) -> None:
+        path = Path(str(values))
+        if path.suffix.lower() != ".toml" and hasattr(namespace, "zenoh_config"):
+            warnings.warn(
+                f"--config {path} is read as the Zenoh configuration; say -c/--zenoh-config "
+                "(--config is the command's TOML settings; the old spelling goes next release)",
+                FutureWarning,
+                stacklevel=2,
+            )
+            namespace.zenoh_config = str(path)
+            return
+        setattr(namespace, self.dest, path)
 
 
 def is_map_path(name_or_yaml: str) -> bool:

@@ -15,10 +15,10 @@ import dataclasses
 import logging
 import time
 from collections.abc import Sequence
-from pathlib import Path
 
 from cli.common import (
     USER_ERRORS,
+    ConfigFile,
     HelpFormatter,
     ListWorlds,
     add_version,
@@ -45,7 +45,7 @@ DEFAULT_LISTEN = "tcp/0.0.0.0:7447"
 DEFAULT_WORLD = "room_with_corner"
 PROG = "tandem-coordinator"
 _DEFAULTS = CoordinatorConfig()
-#: Flags that set CoordinatorConfig fields (``--settings`` gives the rest).
+#: Flags that set CoordinatorConfig fields (``--config`` gives the rest).
 _CONFIG_FLAGS = {
     "fleet": "fleet",
     "expect": "expected_agents",
@@ -93,10 +93,8 @@ def build_parser() -> argparse.ArgumentParser:
         help="how long to wait for an iteration's reports",
     )
     parser.add_argument(
-        "--settings",
-        type=Path,
-        default=None,
-        metavar="FILE.toml",
+        "--config",
+        action=ConfigFile,
         help="a CoordinatorConfig TOML file; flags given on the command line override it",
     )
     parser.add_argument("--result", default=None, help="write the run result (.npz) here")
@@ -107,16 +105,14 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def _config(args: argparse.Namespace, argv: Sequence[str]) -> CoordinatorConfig:
-    given = flags_given(argv)
-    base = (
-        CoordinatorConfig() if args.settings is None else CoordinatorConfig.from_file(args.settings)
-    )
+    given = flags_given(build_parser(), argv)
+    base = CoordinatorConfig() if args.config is None else CoordinatorConfig.from_file(args.config)
     changes = {
         field: getattr(args, dest)
         for dest, field in _CONFIG_FLAGS.items()
-        if args.settings is None or dest in given
+        if args.config is None or dest in given
     }
-    if args.settings is None or "robot_radius_m" in given:
+    if args.config is None or "robot_radius_m" in given:
         changes["exploration"] = dataclasses.replace(
             base.exploration, robot_radius_m=args.robot_radius_m
         )

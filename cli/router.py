@@ -4,18 +4,22 @@ while a coordinator restarts (DESIGN.md "Bus")."""
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import logging
+import sys
 from collections.abc import Sequence
 
 from cli.common import (
     USER_ERRORS,
+    ConfigFile,
     HelpFormatter,
     add_version,
     configure_logging,
     fail,
+    flags_given,
     stop_on_signals,
 )
-from protocol.bus import Bus, add_bus_arguments, bus_config_from_args
+from protocol.bus import Bus, BusConfig, add_bus_arguments, bus_config_from_args
 from protocol.errors import ConnectInterruptedError
 from protocol.keys import alive_key
 
@@ -37,19 +41,46 @@ def build_parser() -> argparse.ArgumentParser:
     add_bus_arguments(parser, default_mode="router")
     parser.add_argument("--fleet", default="default", help="fleet name (one key chunk)")
     parser.add_argument("--id", default="router", help="name of this router's liveliness token")
+    parser.add_argument(
+        "--config",
+        action=ConfigFile,
+        help="a BusConfig TOML file; flags given on the command line override it",
+    )
     add_version(parser)
     return parser
 
 
+#: Zenoh flags and the BusConfig fields they set.
+_BUS_FLAGS = {
+    "mode": "mode",
+    "connect": "connect",
+    "listen": "listen",
+    "zenoh_config": "config_file",
+    "lease_s": "lease_s",
+    "multicast_scouting": "multicast_scouting",
+}
+
+
+def _bus_config(args: argparse.Namespace, argv: Sequence[str]) -> BusConfig:
+    """The flags' BusConfig, or the --config file's with the flags given on top."""
+    from_flags = bus_config_from_args(args)
+    if args.config is None:
+        return from_flags
+    given = flags_given(build_parser(), argv)
+    changes = {f: getattr(from_flags, f) for d, f in _BUS_FLAGS.items() if d in given}
+    return dataclasses.replace(BusConfig.from_file(args.config), **changes)
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     """Run a router until SIGINT or SIGTERM."""
-    args = build_parser().parse_args(argv)
+    words = list(sys.argv[1:] if argv is None else argv)
+    args = build_parser().parse_args(words)
     configure_logging(default=logging.INFO)
     if not args.listen and args.mode == "router":
         args.listen = [DEFAULT_LISTEN]
     stop = stop_on_signals()
     try:
-        with Bus(bus_config_from_args(args), stop=stop) as bus:
+        with Bus(_bus_config(args, words), stop=stop) as bus:
             bus.declare_token(alive_key(args.fleet, "router", args.id, bus.zid))
             where = ", ".join(args.listen) if args.listen else ", ".join(args.connect)
             logging.getLogger(PROG).info("%s session up (%s)", args.mode, where or "no endpoint")

@@ -17,6 +17,7 @@ from typing import Any
 
 from cli.common import (
     USER_ERRORS,
+    ConfigFile,
     HelpFormatter,
     ListWorlds,
     StopSignal,
@@ -100,10 +101,8 @@ def _register_explore(subparsers: argparse._SubParsersAction[argparse.ArgumentPa
         help="distance driven per iteration before replanning",
     )
     parser.add_argument(
-        "--settings",
-        type=Path,
-        default=None,
-        metavar="FILE.toml",
+        "--config",
+        action=ConfigFile,
         help="an ExploreScenario TOML file; flags given on the command line override it",
     )
     parser.add_argument("--out", type=Path, default=Path("out"), help="folder for the results")
@@ -118,17 +117,17 @@ def _register_explore(subparsers: argparse._SubParsersAction[argparse.ArgumentPa
     )
     parser.add_argument("--no-progress", action="store_true", help="no progress bar")
     parser.add_argument("--list-worlds", action=ListWorlds)
-    parser.set_defaults(func=_run_explore)
+    parser.set_defaults(func=_run_explore, parser=parser)
 
 
 def _scenario(args: argparse.Namespace, argv: Sequence[str]) -> ExploreScenario:
-    """The scenario: the --settings file (if any), then every flag given explicitly."""
-    if args.settings is None:
+    """The scenario: the --config file (if any), then every flag given explicitly."""
+    if args.config is None:
         base = ExploreScenario(world=args.world)
         given = set(_SCENARIO_FLAGS)
     else:
-        base = ExploreScenario.from_file(args.settings)
-        given = flags_given(argv) & set(_SCENARIO_FLAGS)
+        base = ExploreScenario.from_file(args.config)
+        given = flags_given(args.parser, argv) & set(_SCENARIO_FLAGS)
     changes = {_SCENARIO_FLAGS[d]: getattr(args, d) for d in given}
     return dataclasses.replace(base, **changes)
 

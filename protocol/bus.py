@@ -171,7 +171,13 @@ def add_bus_arguments(parser: argparse.ArgumentParser, *, default_mode: Mode) ->
         metavar="ENDPOINT",
         help="endpoint to listen on, e.g. tcp/0.0.0.0:7447 (repeatable)",
     )
-    group.add_argument("-c", "--config", default=None, metavar="FILE", help="Zenoh json5 config")
+    group.add_argument(
+        "-c",
+        "--zenoh-config",
+        default=None,
+        metavar="FILE",
+        help="a Zenoh json5 configuration file (flags override it)",
+    )
     group.add_argument("--lease-s", type=float, default=None, help="link lease in seconds")
     group.add_argument(
         "--multicast-scouting", action="store_true", help="enable multicast discovery"
@@ -184,7 +190,7 @@ def bus_config_from_args(args: argparse.Namespace) -> BusConfig:
         mode=args.mode,
         connect=tuple(args.connect),
         listen=tuple(args.listen),
-        config_file=args.config,
+        config_file=args.zenoh_config,
         multicast_scouting=args.multicast_scouting,
         lease_s=args.lease_s,
     )

@@ -89,14 +89,14 @@ def test_out_that_is_a_file_fails_before_the_run(
     assert err.startswith("tandem-sim: error: --out") and "is a file" in err
 
 
-def test_settings_file_sets_the_scenario_and_flags_override(tmp_path: Path) -> None:
-    """A --settings TOML gives the scenario; a flag on the command line wins over it."""
+def test_config_file_sets_the_scenario_and_flags_override(tmp_path: Path) -> None:
+    """A --config TOML gives the scenario; a flag on the command line wins over it."""
     world = write_two_rooms(tmp_path)
     settings = tmp_path / "scenario.toml"
     settings.write_text(f'world = "{world}"\nugvs = 1\nmax_iterations = 2\nseed = 4\n')
     out = tmp_path / "out"
     code = sim_main(
-        ["explore", "--settings", str(settings), "--seed", "5", "--out", str(out), "--no-progress"]
+        ["explore", "--config", str(settings), "--seed", "5", "--out", str(out), "--no-progress"]
     )
     summary = json.loads((out / "summary.json").read_text())
     assert code == 1 and summary["stopped"] == "max_iterations"
@@ -104,13 +104,11 @@ def test_settings_file_sets_the_scenario_and_flags_override(tmp_path: Path) -> N
     assert summary["seed"] == 5 and summary["world"] == str(world)
 
 
-def test_bad_settings_key_is_a_user_error(
-    tmp_path: Path, capsys: pytest.CaptureFixture[str]
-) -> None:
-    """An unknown key in --settings exits 2 and names the key."""
+def test_bad_config_key_is_a_user_error(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    """An unknown key in --config exits 2 and names the key."""
     settings = tmp_path / "bad.toml"
     settings.write_text('world = "corridor"\nugv_count = 3\n')
-    assert sim_main(["explore", "--settings", str(settings), "--out", str(tmp_path)]) == 2
+    assert sim_main(["explore", "--config", str(settings), "--out", str(tmp_path)]) == 2
     assert "ugv_count" in capsys.readouterr().err
 
 
@@ -226,3 +224,27 @@ def test_a_client_waiting_for_its_router_stops_on_a_signal(signum: int, code: in
     proc.communicate(timeout=10)
     assert proc.returncode == code
     assert time.monotonic() - sent < 2.0
+
+
+def test_coordinator_config_file_and_flags(tmp_path: Path) -> None:
+    """tandem-coordinator --config FILE.toml sets its CoordinatorConfig; flags win over it."""
+    settings = tmp_path / "coordinator.toml"
+    settings.write_text(
+        "expected_agents = 4\nreport_timeout_s = 7.5\n[exploration]\ngoal_spacing_m = 2.0\n"
+    )
+    words = ["--config", str(settings), "--expect", "2"]
+    args = coordinator_cli.build_parser().parse_args(words)
+    config = coordinator_cli._config(args, words)
+    assert config.expected_agents == 2 and config.report_timeout_s == 7.5
+    assert config.exploration.goal_spacing_m == 2.0
+
+
+def test_old_config_spelling_still_reaches_zenoh(tmp_path: Path) -> None:
+    """--config FILE.json5 (the old Zenoh flag) still sets the Zenoh file, with a warning."""
+    zenoh_file = tmp_path / "zenoh.json5"
+    zenoh_file.write_text("{}")
+    with pytest.warns(FutureWarning, match="zenoh-config"):
+        args = router_cli.build_parser().parse_args(["--config", str(zenoh_file)])
+    assert args.zenoh_config == str(zenoh_file)
+    args = router_cli.build_parser().parse_args(["-c", str(zenoh_file)])
+    assert args.zenoh_config == str(zenoh_file)
