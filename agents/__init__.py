@@ -7,16 +7,18 @@ from agents.backend import (
     VehicleBackend,
     VehiclePose,
 )
+from agents.base import AgentConfig, AgentStats, VehicleAgent
 from agents.errors import AgentConfigError, AgentError
+from agents.explorer import ExplorerAgent
 from agents.inspector import InspectionAgent
 from agents.tracking_peer import LocalDecider, PeerConfig, PeerWorker, TrackingPeer
-from agents.ugv import AgentConfig, AgentStats, UgvAgent
 
 __all__ = [
     "AgentConfig",
     "AgentConfigError",
     "AgentError",
     "AgentStats",
+    "ExplorerAgent",
     "InspectionAgent",
     "LocalDecider",
     "PathPlanner",
@@ -25,7 +27,7 @@ __all__ = [
     "RangeSensor",
     "TargetCamera",
     "TrackingPeer",
-    "UgvAgent",
+    "VehicleAgent",
     "VehicleBackend",
     "VehiclePose",
 ]

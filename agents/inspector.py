@@ -1,86 +1,61 @@
 """The inspection agent: follows a whole route and triggers its camera at the stops.
 
 Thesis ch. 2 (watchman routes): the coordinator plans every robot's tour and publishes it
-as one :class:`~protocol.messages.Route`; the agent drives (or flies) it, captures at each
-viewpoint facing the viewpoint's heading, and reports the path it actually travelled and
-the targets its camera saw, so the plan can be checked against what happened.
+as one :class:`~protocol.messages.Route` on the robot's ``route`` stream; the agent drives
+(or flies) it, captures at each viewpoint facing the viewpoint's heading, and answers with
+an :class:`~protocol.messages.InspectionReport` (the path it actually travelled and the
+targets its camera saw) on its ``inspection-report`` stream, so the plan can be checked
+against what happened.
 """
 
 from __future__ import annotations
 
 import itertools
-import logging
 import math
-import threading
 import time
-from collections import Counter
 
 import numpy as np
 
 from agents.backend import TargetCamera, VehicleBackend, VehiclePose
-from agents.ugv import AgentConfig, status_message
-from protocol import codec, keys
-from protocol.bus import Bus, Envelope, Inbox
+from agents.base import AgentConfig, VehicleAgent
+from protocol import codec
 from protocol.errors import ProtocolError
-from protocol.messages import CoordStatus, InspectionReport, Route
+from protocol.loop import Clock
+from protocol.messages import InspectionReport, Route
+from protocol.port import BusPort
 
-log = logging.getLogger(__name__)
 
-
-class InspectionAgent:
+class InspectionAgent(VehicleAgent):
     """Drives routes it is given and reports what its camera saw."""
 
     def __init__(
-        self, bus: Bus, config: AgentConfig, *, vehicle: VehicleBackend, camera: TargetCamera
+        self,
+        bus: BusPort,
+        config: AgentConfig,
+        *,
+        vehicle: VehicleBackend,
+        camera: TargetCamera,
+        clock: Clock = time.monotonic,
     ) -> None:
-        self.bus = bus
-        self.config = config
-        self.vehicle = vehicle
+        super().__init__(bus, config, vehicle=vehicle, clock=clock)
         self.camera = camera
-        self.rejected: Counter[str] = Counter()
-        self.distance_m = 0.0
-        self._inbox = Inbox()
-        self._routed = False
-        self._done = False
-        fleet, me = config.fleet, config.agent_id
-        self._k_status = keys.agent_key(fleet, me, "status")
-        self._k_report = keys.agent_key(fleet, me, "inspection-report")
+        self._routes: list[Route] = []
+        self._k_report = self.key("inspection-report")
 
-    def run(self, stop: threading.Event | None = None) -> float:
-        """Serve until the coordinator says done; return the distance travelled."""
-        fleet, me = self.config.fleet, self.config.agent_id
-        self.bus.subscribe(keys.agent_key(fleet, me, "route"), self._inbox, "route")
-        self.bus.subscribe(keys.coord_key(fleet, "status"), self._inbox, "coord-status")
-        self.bus.publisher(self._k_status, "control")
+    def _wire(self) -> None:
+        self.loop.subscribe(self.key("route"), self._take_route)
         self.bus.publisher(self._k_report, "control")
-        self.bus.declare_token(keys.alive_key(fleet, "agent", me, self.bus.zid))
-        last_status = -math.inf
-        while not self._done and not (stop is not None and stop.is_set()):
-            now = time.monotonic()
-            if not self._routed and now - last_status >= self.config.status_period_s:
-                self._status("ready")
-                last_status = now
-            envelope = self._inbox.get(0.02)
-            if envelope is not None:
-                self._handle(envelope)
-        self._status("done")
-        return self.distance_m
 
-    def _handle(self, envelope: Envelope) -> None:
-        try:
-            if envelope.tag == "route":
-                route = codec.decode(envelope.payload, Route)
-                if route.agent_id != self.config.agent_id:
-                    raise ProtocolError(f"route for {route.agent_id} on my key")
-                self._routed = True
-                self._drive(route)
-            elif envelope.tag == "coord-status":
-                self._done = codec.decode(envelope.payload, CoordStatus).state == "done"
-        except ProtocolError as exc:
-            kind = type(exc).__name__
-            if self.rejected[kind] == 0:
-                log.warning("%s: rejected a message: %s", self.config.agent_id, exc)
-            self.rejected[kind] += 1
+    def _take_route(self, key: str, payload: bytes) -> None:
+        route = codec.decode(payload, Route)
+        if route.agent_id != self.config.agent_id:
+            raise ProtocolError(f"route for {route.agent_id} on my key")
+        self.engaged = True
+        self._routes.append(route)
+
+    def _tick(self) -> None:
+        while self._routes:
+            self._drive(self._routes.pop(0))
 
     def _drive(self, route: Route) -> None:
         start = self.vehicle.pose()
@@ -110,7 +85,8 @@ class InspectionAgent:
             if b in stop_at:
                 at = self.vehicle.pose()
                 seen.update(int(t) for t in self.camera.capture(at.x_m, at.y_m, float(stop_at[b])))
-        self.distance_m += offset
+        self.stats.distance_m += offset
+        self.stats.iterations += 1
         end = self.vehicle.pose()
         report = InspectionReport(
             plan_id=route.plan_id,
@@ -125,7 +101,3 @@ class InspectionAgent:
             seen_ids=np.array(sorted(seen), dtype=np.uint32),
         )
         self.bus.put(self._k_report, codec.encode(report), "control")
-
-    def _status(self, state: str) -> None:
-        status = status_message(self.config, self.vehicle.pose(), state)
-        self.bus.put(self._k_status, codec.encode(status), "control")

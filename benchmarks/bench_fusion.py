@@ -14,7 +14,7 @@ import time
 
 import numpy as np
 
-from gridmap.fusion import MapFusion
+from gridmap.replica import MapReplica
 from protocol import codec
 from protocol.grid import GridGeometry
 from protocol.messages import MapDelta
@@ -50,7 +50,7 @@ def main() -> None:
             )
             for seq in range(count)
         ]
-        fusion = MapFusion(geometry)
+        fusion = MapReplica(geometry)
         start = time.perf_counter()
         for payload in payloads:
             if fusion.offer(codec.decode(payload, MapDelta)) != "applied":

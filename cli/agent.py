@@ -19,8 +19,9 @@ import threading
 import time
 from collections.abc import Sequence
 
+from agents.base import AgentConfig
 from agents.errors import AgentError
-from agents.ugv import AgentConfig, UgvAgent
+from agents.explorer import ExplorerAgent
 from gridmap.errors import GridMapError
 from protocol.bus import Bus, add_bus_arguments, bus_config_from_args
 from protocol.errors import ProtocolError
@@ -103,7 +104,7 @@ def main(argv: Sequence[str] | None = None) -> int:
             ),
         )
         with Bus(bus_config_from_args(args)) as bus:
-            agent = UgvAgent(
+            agent = ExplorerAgent(
                 bus,
                 config,
                 vehicle=vehicle,

@@ -98,7 +98,7 @@ class OwnerLoop:
         self.rejected: Counter[str] = Counter()
         self.presence = Presence()
         self.inbox = Inbox()
-        self._rejects = rejects
+        self.rejects = rejects
         self._poll_s = poll_s
         self._samples: dict[str, SampleHandler] = {}
         self._queries: dict[str, QueryHandler] = {}
@@ -160,7 +160,7 @@ class OwnerLoop:
                 self._answer(envelope)
             else:
                 self._presence(envelope)
-        except self._rejects as exc:
+        except self.rejects as exc:
             self.reject(exc, envelope.key)
 
     def _answer(self, envelope: Envelope) -> None:

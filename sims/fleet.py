@@ -23,7 +23,8 @@ from pathlib import Path
 
 import numpy as np
 
-from agents.ugv import AgentConfig, UgvAgent
+from agents.base import AgentConfig
+from agents.explorer import ExplorerAgent
 from coordinator.allocation import make_allocator
 from coordinator.exploration import ExplorationConfig
 from coordinator.services.exploration import (
@@ -200,7 +201,7 @@ def run_in_process(
                 mode="client", connect=(endpoint,), shared_memory=False, lease_s=AGENT_LEASE_S
             )
             with Bus(bus_config) as bus:
-                UgvAgent(
+                ExplorerAgent(
                     bus,
                     config,
                     vehicle=vehicle,

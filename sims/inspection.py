@@ -16,8 +16,8 @@ from dataclasses import dataclass
 import numpy as np
 import numpy.typing as npt
 
+from agents.base import AgentConfig
 from agents.inspector import InspectionAgent
-from agents.ugv import AgentConfig
 from coordinator.services.inspection import (
     InspectionCoordinator,
     InspectionRun,

@@ -26,13 +26,14 @@ from coordinator.allocation import Allocator
 from coordinator.errors import CoordinatorError
 from coordinator.exploration import ExplorationConfig, IterationPlan, RobotState, plan_iteration
 from gridmap.errors import GridMapError
-from gridmap.fusion import MapFusion
+from gridmap.replica import MapReplica, MapWriter
 from protocol import codec, keys
-from protocol.bus import Bus, Envelope, Inbox
 from protocol.config import load_config
 from protocol.errors import BusError, ProtocolError
 from protocol.grid import UNKNOWN, GridGeometry
+from protocol.loop import Clock, OwnerLoop
 from protocol.messages import AgentStatus, Assignment, CoordStatus, MapDelta, Report
+from protocol.port import BusPort, PendingQuery
 
 log = logging.getLogger(__name__)
 
@@ -76,17 +77,11 @@ class AgentRecord:
     epoch: int = -1
     x_m: float = 0.0
     y_m: float = 0.0
-    zids: set[str] = field(default_factory=set)
     ready: bool = False
     distance_m: float = 0.0
     path: list[npt.NDArray[np.float32]] = field(default_factory=list)
     start_xy: tuple[float, float] | None = None
     drops: int = 0
-
-    @property
-    def alive(self) -> bool:
-        """Whether a liveliness token of this id is held."""
-        return bool(self.zids)
 
 
 @dataclass(frozen=True, slots=True, kw_only=True)
@@ -121,26 +116,33 @@ class ExplorationCoordinator:
 
     def __init__(
         self,
-        bus: Bus,
+        bus: BusPort,
         config: CoordinatorConfig,
         geometry: GridGeometry,
         allocator: Allocator,
         *,
         progress: Callable[[IterationInfo], None] | None = None,
+        clock: Clock = time.monotonic,
     ) -> None:
         self.bus = bus
         self.config = config
         self.geometry = geometry
         self.allocator = allocator
         self.progress = progress
-        self.fusion = MapFusion(geometry)
+        self.loop = OwnerLoop(
+            bus,
+            name="coordinator",
+            rejects=(ProtocolError, CoordinatorError, GridMapError),
+            clock=clock,
+        )
+        self.clock = clock
+        #: Every agent's map, fused; ``_sent`` is the map as broadcast, which plans are made on.
+        self.fusion = MapReplica(geometry)
+        self._sent = MapWriter(keys.COORD_ID, config.epoch, geometry)
         self.agents: dict[str, AgentRecord] = {}
-        self.rejected: Counter[str] = Counter()
-        self._inbox = Inbox()
+        self.rejected = self.loop.rejected
         self._reports: dict[str, Report] = {}
         self._iteration = 0
-        self._broadcast = np.full(geometry.size, UNKNOWN, dtype=np.int8)
-        self._broadcast_seq = -1
         self._blacklist: list[tuple[float, float]] = []
         self._assigned_goal: dict[str, tuple[float, float]] = {}
         self._finishing = False
@@ -152,65 +154,44 @@ class ExplorationCoordinator:
 
     def _declare(self) -> None:
         fleet = self.config.fleet
-        self.bus.subscribe(keys.all_agents_key(fleet, "map"), self._inbox, "map")
-        self.bus.subscribe(keys.all_agents_key(fleet, "status"), self._inbox, "status")
-        self.bus.subscribe(keys.all_agents_key(fleet, "report"), self._inbox, "report")
-        self.bus.watch_liveliness(keys.alive_pattern(fleet, "agent"), self._inbox, "alive")
-        self.bus.serve(keys.coord_key(fleet, "map/snapshot"), self._inbox, "snapshot")
+        self.loop.subscribe(keys.all_agents_key(fleet, "map"), self._take_delta)
+        self.loop.subscribe(keys.all_agents_key(fleet, "status"), self._take_status)
+        self.loop.subscribe(keys.all_agents_key(fleet, "report"), self._take_report)
+        self.loop.watch(
+            keys.alive_pattern(fleet, "agent"), on_join=self._record, on_drop=self._dropped
+        )
+        self.loop.serve(keys.coord_key(fleet, "map/snapshot"), self._answer_snapshot)
         self.bus.publisher(self._k_map, "map")
         self.bus.publisher(self._k_status, "control")
         self.bus.declare_token(keys.alive_key(fleet, "coordinator", keys.COORD_ID, self.bus.zid))
-
-    def _reject(self, exc: Exception, key: str) -> None:
-        kind = type(exc).__name__
-        if self.rejected[kind] == 0:
-            log.warning("rejected a message on %s: %s", key, exc)
-        self.rejected[kind] += 1
 
     def _record(self, agent_id: str) -> AgentRecord:
         if agent_id not in self.agents:
             self.agents[agent_id] = AgentRecord(agent_id=agent_id)
         return self.agents[agent_id]
 
-    def _handle(self, envelope: Envelope) -> None:
-        try:
-            if envelope.kind == "query" and envelope.query is not None:
-                self._answer_snapshot(envelope)
-            elif envelope.tag == "alive":
-                self._presence(envelope)
-            elif envelope.tag == "map":
-                self._take_delta(envelope)
-            elif envelope.tag == "status":
-                self._take_status(codec.decode(envelope.payload, AgentStatus), envelope.key)
-            elif envelope.tag == "report":
-                self._take_report(codec.decode(envelope.payload, Report), envelope.key)
-        except (ProtocolError, CoordinatorError, GridMapError) as exc:
-            self._reject(exc, envelope.key)
+    def _alive(self, agent_id: str) -> bool:
+        return self.loop.presence.alive(agent_id)
 
     def _sender(self, key: str, agent_id: str) -> None:
         if keys.parse_agent_key(key).agent_id != agent_id:
             raise ProtocolError(f"message from {agent_id!r} published on {key!r}")
 
-    def _presence(self, envelope: Envelope) -> None:
-        alive = keys.parse_alive_key(envelope.key)
-        record = self._record(alive.ident)
-        if envelope.kind == "alive":
-            record.zids.add(alive.zid)
-        else:
-            record.zids.discard(alive.zid)
-            if not record.alive:
-                record.ready = False
-                record.drops += 1
-                goal = self._assigned_goal.pop(alive.ident, None)
-                if not self._finishing:
-                    log.info("agent %s left; its goal %s returns to the pool", alive.ident, goal)
+    def _dropped(self, agent_id: str) -> None:
+        record = self._record(agent_id)
+        record.ready = False
+        record.drops += 1
+        goal = self._assigned_goal.pop(agent_id, None)
+        if not self._finishing:
+            log.info("agent %s left; its goal %s returns to the pool", agent_id, goal)
 
-    def _take_delta(self, envelope: Envelope) -> None:
-        delta = codec.decode(envelope.payload, MapDelta)
-        self._sender(envelope.key, delta.agent_id)
+    def _take_delta(self, key: str, payload: bytes) -> None:
+        delta = codec.decode(payload, MapDelta)
+        self._sender(key, delta.agent_id)
         self.fusion.offer(delta)
 
-    def _take_status(self, status: AgentStatus, key: str) -> None:
+    def _take_status(self, key: str, payload: bytes) -> None:
+        status = codec.decode(payload, AgentStatus)
         self._sender(key, status.agent_id)
         record = self._record(status.agent_id)
         if status.epoch < record.epoch:
@@ -221,10 +202,11 @@ class ExplorationCoordinator:
             if record.start_xy is None:
                 record.start_xy = (status.x_m, status.y_m)
         record.kind = status.kind
-        if status.state == "ready" and record.alive:
+        if status.state == "ready" and self._alive(status.agent_id):
             record.ready = True
 
-    def _take_report(self, report: Report, key: str) -> None:
+    def _take_report(self, key: str, payload: bytes) -> None:
+        report = codec.decode(payload, Report)
         self._sender(key, report.agent_id)
         record = self._record(report.agent_id)
         if report.epoch != record.epoch or report.iteration != self._iteration:
@@ -243,60 +225,36 @@ class ExplorationCoordinator:
                 # cannot be resolved by going there again (explore_lite blacklists it too).
                 self._blacklist.append(goal)
 
-    def _answer_snapshot(self, envelope: Envelope) -> None:
-        request = envelope.query
-        if request is None:
-            return
-        try:
-            if self._broadcast_seq < 0:
-                return  # nothing broadcast yet: no snapshot to give (the first broadcast is)
-            # The map as last broadcast, so that an agent that resyncs plans on exactly the
-            # map the coordinator planned on.
-            idx = np.flatnonzero(self._broadcast != UNKNOWN).astype(np.uint32)
-            snap = self._coord_delta(idx, self._broadcast[idx].copy(), snapshot=True)
-            request.reply(codec.encode(snap))
-        except BusError as exc:  # the asker or the link went away: it will ask again
-            log.info("snapshot reply failed: %s", exc)
-        finally:
-            request.close()
-
-    def _pump(self, until: Callable[[], bool], timeout_s: float) -> bool:
-        """Handle envelopes until ``until()`` holds or ``timeout_s`` passes."""
-        deadline = time.monotonic() + timeout_s
-        while not until():
-            left = deadline - time.monotonic()
-            if left <= 0:
-                return False
-            envelope = self._inbox.get(min(left, 0.05))
-            if envelope is not None:
-                self._handle(envelope)
-        for envelope in self._inbox.drain():
-            self._handle(envelope)
-        return True
+    def _answer_snapshot(self, request: PendingQuery) -> bytes | None:
+        # The map as last broadcast, so that an agent that resyncs plans on exactly the map
+        # the coordinator planned on; nothing before the first broadcast (which is one).
+        snap = self._sent.snapshot()
+        return None if snap is None else codec.encode(snap)
 
     # -- the run --------------------------------------------------------------------------
 
     def _live(self) -> list[AgentRecord]:
         return sorted(
-            (r for r in self.agents.values() if r.alive and r.ready), key=lambda r: r.agent_id
+            (r for r in self.agents.values() if self._alive(r.agent_id) and r.ready),
+            key=lambda r: r.agent_id,
         )
 
     def _reported(self, waiting: set[str]) -> bool:
-        return all(a in self._reports or not self.agents[a].alive for a in waiting)
+        return all(a in self._reports or not self._alive(a) for a in waiting)
 
     def _maps_in(self, wanted: dict[str, tuple[int, int]]) -> bool:
         return all(
             self.fusion.fused_through(agent, epoch) >= seq
             for agent, (epoch, seq) in wanted.items()
-            if self.agents[agent].alive
+            if self._alive(agent)
         )
 
     def _await_maps(self, wanted: dict[str, tuple[int, int]]) -> None:
         """Wait for announced deltas; resync from the agent itself if they do not come."""
-        if self._pump(lambda: self._maps_in(wanted), self.config.map_wait_s):
+        if self.loop.pump(lambda: self._maps_in(wanted), self.config.map_wait_s):
             return
         for agent, (epoch, seq) in wanted.items():
-            if self.fusion.fused_through(agent, epoch) >= seq or not self.agents[agent].alive:
+            if self.fusion.fused_through(agent, epoch) >= seq or not self._alive(agent):
                 continue
             log.info(
                 "resyncing the map of %s (fused %d, wants %d)",
@@ -316,12 +274,12 @@ class ExplorationCoordinator:
                     if delta.agent_id != agent or not delta.snapshot:
                         raise ProtocolError(f"bad resync answer from {agent}")
                     self.fusion.offer(delta)
-                except (ProtocolError, CoordinatorError, GridMapError) as exc:
-                    self._reject(exc, key)
+                except self.loop.rejects as exc:
+                    self.loop.reject(exc, key)
 
     def _wait_for_fleet(self) -> None:
         expected = self.config.expected_agents
-        joined = self._pump(lambda: len(self._live()) >= expected, self.config.join_timeout_s)
+        joined = self.loop.pump(lambda: len(self._live()) >= expected, self.config.join_timeout_s)
         if not joined:
             raise CoordinatorError(
                 f"only {len(self._live())} of {expected} agents joined within "
@@ -330,26 +288,8 @@ class ExplorationCoordinator:
         self._await_maps({r.agent_id: (r.epoch, 0) for r in self._live()})
 
     def _broadcast_map(self) -> None:
-        idx, values = self.fusion.take_changes()
-        self._broadcast[idx] = values
-        self._broadcast_seq += 1
-        delta = self._coord_delta(idx, values, snapshot=False)
+        delta = self._sent.delta(self.fusion.cells)
         self.bus.put(self._k_map, codec.encode(delta), "map")
-
-    def _coord_delta(
-        self, idx: npt.NDArray[np.uint32], values: npt.NDArray[np.int8], *, snapshot: bool
-    ) -> MapDelta:
-        """The coordinator's map cells as broadcast number ``_broadcast_seq``."""
-        return MapDelta(
-            agent_id=keys.COORD_ID,
-            epoch=self.config.epoch,
-            seq=self._broadcast_seq,
-            layer="floor",
-            geometry=self.geometry,
-            indices=idx,
-            values=values,
-            snapshot=snapshot,
-        )
 
     def _publish_status(self, state: str) -> None:
         status = CoordStatus(
@@ -373,7 +313,7 @@ class ExplorationCoordinator:
                 goal_x_m=0.0 if goal is None else goal.xy_m[0],
                 goal_y_m=0.0 if goal is None else goal.xy_m[1],
                 expires_s=self.config.report_timeout_s,
-                map_seq=self._broadcast_seq,
+                map_seq=self._sent.seq,
                 frontier_id=-1 if goal is None else goal.frontier_id,
             )
             key = keys.agent_key(self.config.fleet, record.agent_id, "assign")
@@ -382,16 +322,11 @@ class ExplorationCoordinator:
     def _finish(self) -> None:
         """Say "done" until every agent has left (agents exit on it), for a short while."""
         self._finishing = True
-        deadline = time.monotonic() + self.config.map_wait_s
-        while True:
-            self._publish_status("done")
-            self._pump(lambda: not any(r.alive for r in self.agents.values()), 0.2)
-            if not any(r.alive for r in self.agents.values()) or time.monotonic() > deadline:
-                return
+        self.loop.send_off(lambda: self._publish_status("done"), self.config.map_wait_s)
 
     def run(self, stop: threading.Event | None = None) -> RunResult:
         """Run iterations until no reachable frontier is left or ``max_iterations``."""
-        started = time.monotonic()
+        started = self.clock()
         self._declare()
         self._wait_for_fleet()
         iteration_times: list[float] = []
@@ -401,19 +336,18 @@ class ExplorationCoordinator:
         while self._iteration < self.config.max_iterations:
             if stop is not None and stop.is_set():
                 break
-            t0 = time.monotonic()
-            for envelope in self._inbox.drain():
-                self._handle(envelope)
+            t0 = self.clock()
+            self.loop.drain()
             robots = self._live()
             if not robots:
                 log.warning("no live agent left: stopping")
                 break
             self._broadcast_map()
-            cells = self._broadcast.reshape(self.geometry.height, self.geometry.width)
+            cells = self._sent.cells
             states = [
                 RobotState(agent_id=r.agent_id, kind=r.kind, x_m=r.x_m, y_m=r.y_m) for r in robots
             ]
-            t_alloc = time.monotonic()
+            t_alloc = self.clock()
             plan = plan_iteration(
                 cells,
                 self.geometry,
@@ -422,7 +356,7 @@ class ExplorationCoordinator:
                 config=self.config.exploration,
                 blacklist_xy=self._blacklist,
             )
-            allocation_times.append(time.monotonic() - t_alloc)
+            allocation_times.append(self.clock() - t_alloc)
             if not plan.any_reachable:
                 completed = True
                 break
@@ -430,19 +364,19 @@ class ExplorationCoordinator:
             self._publish_status("running")
             self._assign(plan, robots)
             waiting = {r.agent_id for r in robots}
-            self._pump(functools.partial(self._reported, waiting), self.config.report_timeout_s)
-            missing = sorted(a for a in waiting if a not in self._reports and self.agents[a].alive)
+            self.loop.pump(functools.partial(self._reported, waiting), self.config.report_timeout_s)
+            missing = sorted(a for a in waiting if a not in self._reports and self._alive(a))
             if missing:
                 log.warning("iteration %d: no report from %s in time", self._iteration, missing)
             self._await_maps(
                 {a: (self.agents[a].epoch, r.last_map_seq) for a, r in self._reports.items()}
             )
-            iteration_times.append(time.monotonic() - t0)
+            iteration_times.append(self.clock() - t0)
             if self.progress is not None:
                 self.progress(
                     IterationInfo(
                         iteration=self._iteration,
-                        known_cells=int((self._broadcast != UNKNOWN).sum()),
+                        known_cells=int((cells != UNKNOWN).sum()),
                         frontiers=len(plan.frontiers),
                         live_agents=len(robots),
                         cells=cells,
@@ -465,6 +399,6 @@ class ExplorationCoordinator:
             iteration_times_s=iteration_times,
             allocation_times_s=allocation_times,
             rejected=self.rejected,
-            wall_time_s=time.monotonic() - started,
+            wall_time_s=self.clock() - started,
             frontier_cells=frontier_cells,
         )

@@ -1,4 +1,5 @@
-"""Map fusion: exact, order-independent, idempotent, per-agent ordered."""
+"""Fusion of many senders' deltas (the coordinator's replica): exact, order-independent,
+idempotent, per-sender ordered."""
 
 from __future__ import annotations
 
@@ -8,7 +9,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from gridmap.errors import MapMismatchError
-from gridmap.fusion import MapFusion
+from gridmap.replica import MapReplica
 from protocol.grid import UNKNOWN, GridGeometry
 from protocol.messages import MapDelta
 
@@ -60,21 +61,19 @@ def test_fusion_is_exact_under_delay_duplication_and_reordering(
     ]
     arrivals = sent + data.draw(st.lists(st.sampled_from(sent), max_size=10))
     order = data.draw(st.permutations(arrivals))
-    fusion = MapFusion(GEO)
+    fusion = MapReplica(GEO)
     for delta in order:
         fusion.offer(delta)
     np.testing.assert_array_equal(fusion.cells, _expected(sent))
     for a, seqs in enumerate(per_agent):
         assert fusion.fused_through(f"a{a}", 1) == len(seqs) - 1
-    assert fusion.gaps() == {}
 
 
 def test_gap_holds_later_deltas_until_filled() -> None:
-    """A delta after a missing one is held, reported as a gap, and applied once filled."""
-    fusion = MapFusion(GEO)
+    """A delta after a missing one is held, not joined, and applied once the gap is filled."""
+    fusion = MapReplica(GEO)
     assert fusion.offer(_delta("u", 0, {1: 0})) == "applied"
     assert fusion.offer(_delta("u", 2, {3: 100})) == "held"
-    assert fusion.gaps() == {"u": 1}
     assert fusion.fused_through("u", 1) == 0
     assert int(fusion.cells.flat[3]) == UNKNOWN
     assert fusion.offer(_delta("u", 1, {2: 0})) == "applied"
@@ -84,7 +83,7 @@ def test_gap_holds_later_deltas_until_filled() -> None:
 
 def test_snapshot_repairs_a_gap() -> None:
     """A snapshot at seq s fills everything up to s and releases held deltas after it."""
-    fusion = MapFusion(GEO)
+    fusion = MapReplica(GEO)
     fusion.offer(_delta("u", 0, {1: 0}))
     fusion.offer(_delta("u", 3, {5: 0}))
     assert fusion.offer(_delta("u", 2, {1: 0, 2: 0, 4: 100}, snapshot=True)) == "applied"
@@ -94,7 +93,7 @@ def test_snapshot_repairs_a_gap() -> None:
 
 def test_duplicates_change_nothing() -> None:
     """Re-offering an applied delta is a duplicate and leaves the map as it was."""
-    fusion = MapFusion(GEO)
+    fusion = MapReplica(GEO)
     fusion.offer(_delta("u", 0, {1: 100}))
     before = fusion.cells.copy()
     assert fusion.offer(_delta("u", 0, {1: 100, 2: 0})) == "duplicate"
@@ -103,18 +102,18 @@ def test_duplicates_change_nothing() -> None:
 
 def test_restart_keeps_what_was_mapped() -> None:
     """A new epoch restarts numbering; cells from the old epoch stay; old epochs are stale."""
-    fusion = MapFusion(GEO)
+    fusion = MapReplica(GEO)
     fusion.offer(_delta("u", 0, {1: 0}, epoch=1))
     fusion.offer(_delta("u", 1, {2: 100}, epoch=1))
     assert fusion.offer(_delta("u", 0, {3: 0}, epoch=2)) == "applied"
     assert [int(v) for v in fusion.cells.flat[[1, 2, 3]]] == [0, 100, 0]
-    assert fusion.offer(_delta("u", 5, {4: 0}, epoch=1)) == "stale-epoch"
+    assert fusion.offer(_delta("u", 5, {4: 0}, epoch=1)) == "stale"
     assert int(fusion.cells.flat[4]) == UNKNOWN
 
 
 def test_foreign_grid_is_rejected_and_map_unchanged() -> None:
     """A delta on another grid raises MapMismatchError and changes no cell."""
-    fusion = MapFusion(GEO)
+    fusion = MapReplica(GEO)
     fusion.offer(_delta("u", 0, {1: 0}))
     other = GridGeometry(width=12, height=9, resolution_m=0.2)
     bad = MapDelta(
@@ -131,13 +130,3 @@ def test_foreign_grid_is_rejected_and_map_unchanged() -> None:
         fusion.offer(bad)
     np.testing.assert_array_equal(fusion.cells, before)
     assert fusion.fused_through("u", 1) == 0
-
-
-def test_take_changes_returns_each_change_once() -> None:
-    """Changed cells are reported once, sorted, with their fused values."""
-    fusion = MapFusion(GEO)
-    fusion.offer(_delta("u", 0, {7: 0, 3: 100}))
-    idx, values = fusion.take_changes()
-    assert idx.tolist() == [3, 7] and values.tolist() == [100, 0]
-    fusion.offer(_delta("u", 1, {7: 0}))
-    assert fusion.take_changes()[0].size == 0

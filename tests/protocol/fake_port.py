@@ -72,16 +72,23 @@ class FakePublisher:
 class FakePort:
     """Records what an owner declares and puts; the test delivers samples, tokens, queries.
 
-    ``answer`` gives the replies to the owner's own queries (or raises, e.g. BusError).
+    ``answer`` gives the replies to the owner's own queries (or raises, e.g. BusError);
+    ``on_put`` and ``on_token`` let a test play the other side: they run on every put and
+    on every token the owner declares (owners declare their token last, once wired).
     """
 
     def __init__(
         self,
         zid: str = "z0",
         answer: Callable[[str], list[bytes]] | None = None,
+        *,
+        on_put: Callable[[str, bytes], None] | None = None,
+        on_token: Callable[[str], None] | None = None,
     ) -> None:
         self._zid = zid
         self.answer = answer if answer is not None else (lambda selector: [])
+        self.on_put = on_put
+        self.on_token = on_token
         self.subscriptions: list[tuple[str, Inbox, str]] = []
         self.watches: list[tuple[str, Inbox, str]] = []
         self.queryables: list[tuple[str, Inbox, str]] = []
@@ -103,8 +110,10 @@ class FakePort:
         return FakePublisher(self, key, qos)
 
     def put(self, key: str, payload: bytes, qos: QosClass) -> None:
-        """Record a put."""
+        """Record a put (and let ``on_put`` answer it)."""
         self.puts.append((key, payload))
+        if self.on_put is not None:
+            self.on_put(key, payload)
 
     def subscribe(self, key_expr: str, inbox: Inbox, tag: str) -> None:
         """Record a subscription."""
@@ -119,8 +128,10 @@ class FakePort:
         self.queryables.append((key_expr, inbox, tag))
 
     def declare_token(self, key: str) -> None:
-        """Record a liveliness token."""
+        """Record a liveliness token (and let ``on_token`` react)."""
         self.tokens.append(key)
+        if self.on_token is not None:
+            self.on_token(key)
 
     def query(
         self, selector: str, *, payload: bytes | None = None, timeout_s: float

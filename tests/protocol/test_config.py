@@ -7,7 +7,7 @@ from typing import Any
 
 import pytest
 
-from agents.ugv import AgentConfig
+from agents.base import AgentConfig
 from coordinator.exploration import ExplorationConfig
 from coordinator.services.exploration import CoordinatorConfig
 from protocol.bus import BusConfig

@@ -1,0 +1,219 @@
+"""The exploring agent: a UGV or MAV (its ``kind`` is config) that maps with a range sensor.
+
+Per iteration (DESIGN.md "Iteration semantics") the agent takes its assignment, waits until
+its replica of the coordinator's map has the broadcast the plan was made on, plans a path
+for its radius, drives it for at most ``horizon_m`` sensing every ``sense_step_m``,
+publishes the cells it observed as one map delta and reports. Everything arrives through
+the owner loop (:class:`~protocol.loop.OwnerLoop`); handlers only decode and record, the
+drive happens in :meth:`ExplorerAgent._tick`.
+"""
+
+from __future__ import annotations
+
+import logging
+import math
+import time
+
+import numpy as np
+import numpy.typing as npt
+
+from agents.backend import PathPlanner, RangeSensor, VehicleBackend, VehiclePose
+from agents.base import AgentConfig, VehicleAgent
+from gridmap.replica import MapReplica, MapWriter
+from protocol import codec, keys
+from protocol.errors import BusError, ProtocolError
+from protocol.grid import UNKNOWN
+from protocol.loop import Clock
+from protocol.messages import Assignment, MapDelta, Outcome, Pose, Report
+from protocol.port import BusPort, PendingQuery
+
+log = logging.getLogger(__name__)
+
+
+class ExplorerAgent(VehicleAgent):
+    """A vehicle that maps the floor with a range sensor and follows assignments."""
+
+    def __init__(
+        self,
+        bus: BusPort,
+        config: AgentConfig,
+        *,
+        vehicle: VehicleBackend,
+        sensor: RangeSensor,
+        planner: PathPlanner,
+        clock: Clock = time.monotonic,
+    ) -> None:
+        super().__init__(bus, config, vehicle=vehicle, clock=clock)
+        self.sensor = sensor
+        self.planner = planner
+        self.geometry = sensor.geometry
+        #: What this agent observed; ``_writer`` numbers it into deltas and snapshots.
+        self._own = np.full(self.geometry.size, UNKNOWN, dtype=np.int8)
+        self._writer = MapWriter(config.agent_id, config.epoch, self.geometry)
+        #: The coordinator's broadcasts; a gap is repaired by fetching its snapshot at once.
+        self.coord_map = MapReplica(self.geometry, gaps="resync")
+        self._pending: Assignment | None = None
+        self._pending_since = 0.0
+        self._k_map = self.key("map")
+        self._k_report = self.key("report")
+        self._k_pose = self.key("pose")
+        self._k_coord_snapshot = keys.coord_key(config.fleet, "map/snapshot")
+
+    # -- wiring ---------------------------------------------------------------------------
+
+    def _wire(self) -> None:
+        fleet, me = self.config.fleet, self.config.agent_id
+        self.loop.subscribe(self.key("assign"), self._take_assignment)
+        self.loop.subscribe(keys.coord_key(fleet, "map"), self._take_coord_map)
+        self.loop.serve(keys.agent_resync_key(fleet, me), self._answer_resync)
+        self.bus.publisher(self._k_map, "map")
+        self.bus.publisher(self._k_report, "control")
+        self.bus.publisher(self._k_pose, "pose")
+
+    def _start(self) -> None:
+        self._fetch_coord_snapshot()
+        start = self.vehicle.pose()
+        self._sense([start])
+        self._publish_delta(start.t_s)
+
+    def _last_map_seq(self) -> int:
+        return self._writer.seq
+
+    # -- handlers -------------------------------------------------------------------------
+
+    def _take_assignment(self, key: str, payload: bytes) -> None:
+        assignment = codec.decode(payload, Assignment)
+        if assignment.agent_id != self.config.agent_id:
+            raise ProtocolError(f"assignment for {assignment.agent_id} on my key")
+        self.engaged = True
+        self._pending = assignment
+        self._pending_since = self.loop.clock()
+
+    def _take_coord_map(self, key: str, payload: bytes) -> None:
+        self._join_coord_map(codec.decode(payload, MapDelta))
+
+    def _answer_resync(self, request: PendingQuery) -> bytes | None:
+        snap = self._writer.snapshot()  # before the first delta there is nothing to resync
+        return None if snap is None else codec.encode(snap)
+
+    # -- the coordinator's map ------------------------------------------------------------
+
+    def _join_coord_map(self, delta: MapDelta) -> None:
+        """Join a broadcast (or snapshot) of the coordinator's map into the replica."""
+        if delta.agent_id != keys.COORD_ID:
+            raise ProtocolError(f"a map from {delta.agent_id!r} on the coordinator's key")
+        if self.coord_map.offer(delta) == "gap":
+            self._fetch_coord_snapshot()  # a new coordinator, or a broadcast was lost
+
+    def _coord_seq(self) -> int:
+        return self.coord_map.fused_through(keys.COORD_ID)
+
+    def _fetch_coord_snapshot(self) -> None:
+        try:
+            replies = self.bus.query(self._k_coord_snapshot, timeout_s=self.config.query_timeout_s)
+        except BusError as exc:  # a query during a link outage fails: retried on next need
+            log.info("%s: coordinator snapshot query failed: %s", self.config.agent_id, exc)
+            return
+        for payload in replies:
+            try:
+                snap = codec.decode(payload, MapDelta)
+                if not snap.snapshot:
+                    raise ProtocolError("the coordinator answered a snapshot query with a delta")
+                self._join_coord_map(snap)
+            except self.loop.rejects as exc:
+                self.loop.reject(exc, self._k_coord_snapshot)
+
+    # -- an iteration ---------------------------------------------------------------------
+
+    def _tick(self) -> None:
+        assignment = self._pending
+        if assignment is None:
+            return
+        if assignment.map_seq > self._coord_seq():
+            if self.loop.clock() - self._pending_since < self.config.map_wait_s:
+                return
+            self._fetch_coord_snapshot()
+            self._pending_since = self.loop.clock()
+            if assignment.map_seq > self._coord_seq():
+                return
+        self._pending = None
+        self._execute(assignment)
+
+    def _execute(self, assignment: Assignment) -> None:
+        start = self.vehicle.pose()
+        poses: list[VehiclePose] = []
+        outcome: Outcome = "idle"
+        if assignment.has_goal:
+            plan_map = np.maximum(self.coord_map.cells, self.own_cells)
+            path = self.planner.plan(
+                plan_map,
+                self.geometry,
+                (start.x_m, start.y_m),
+                (assignment.goal_x_m, assignment.goal_y_m),
+            )
+            if path is None:
+                outcome = "unreachable"
+            else:
+                poses = self.vehicle.move_along(path, max_distance_m=self.config.horizon_m)
+                self._sense(self._sense_points(poses))
+                end = poses[-1] if poses else start
+                reached = math.dist((end.x_m, end.y_m), path[-1]) < 1e-6
+                outcome = "reached" if reached else "horizon"
+        end = self.vehicle.pose()
+        travelled = poses[-1].travelled_m if poses else 0.0
+        self.stats.distance_m += travelled
+        self.stats.iterations += 1
+        self._publish_delta(end.t_s)
+        pose = Pose(
+            agent_id=self.config.agent_id,
+            stamp_s=end.t_s,
+            x_m=end.x_m,
+            y_m=end.y_m,
+            yaw_rad=end.yaw_rad,
+        )
+        self.bus.put(self._k_pose, codec.encode(pose), "pose")
+        path_xy = np.array([(p.x_m, p.y_m) for p in [start, *poses]], dtype=np.float32)
+        report = Report(
+            iteration=assignment.iteration,
+            agent_id=self.config.agent_id,
+            epoch=self.config.epoch,
+            outcome=outcome,
+            distance_m=travelled,
+            total_distance_m=self.stats.distance_m,
+            last_map_seq=self._writer.seq,
+            x_m=end.x_m,
+            y_m=end.y_m,
+            yaw_rad=end.yaw_rad,
+            stamp_s=end.t_s,
+            path_xy=path_xy,
+        )
+        self.bus.put(self._k_report, codec.encode(report), "control")
+
+    def _sense_points(self, poses: list[VehiclePose]) -> list[VehiclePose]:
+        """Poses every ``sense_step_m`` along the drive, the last one always included."""
+        chosen: list[VehiclePose] = []
+        next_at = 0.0
+        for pose in poses:
+            if pose.travelled_m + 1e-9 >= next_at:
+                chosen.append(pose)
+                next_at = pose.travelled_m + self.config.sense_step_m
+        if poses and (not chosen or chosen[-1] is not poses[-1]):
+            chosen.append(poses[-1])
+        return chosen
+
+    def _sense(self, poses: list[VehiclePose]) -> None:
+        for pose in poses:
+            idx, values = self.sensor.observe(pose.x_m, pose.y_m, pose.yaw_rad)
+            self._own[idx] = np.maximum(self._own[idx], values)
+
+    @property
+    def own_cells(self) -> npt.NDArray[np.int8]:
+        """A read-only (height, width) view of what this agent observed."""
+        view = self._own.reshape(self.geometry.height, self.geometry.width).view()
+        view.flags.writeable = False
+        return view
+
+    def _publish_delta(self, stamp_s: float) -> None:
+        delta = self._writer.delta(self._own, stamp_s)
+        self.bus.put(self._k_map, codec.encode(delta), "map")
+        self.stats.deltas_sent += 1
