@@ -212,13 +212,6 @@ class Request:
         except zenoh.ZError as exc:
             raise BusError(f"cannot reply to a query on {self.key}: {exc}") from exc
 
-    def reply_error(self, message: str) -> None:
-        """Send an error reply (BusError if the session or the query is gone)."""
-        try:
-            self._query.reply_err(message.encode())
-        except zenoh.ZError as exc:
-            raise BusError(f"cannot reply to a query on {self.key}: {exc}") from exc
-
     def close(self) -> None:
         """Finish the query: the querier's ``get`` returns once every replier closed."""
         try:

@@ -32,10 +32,6 @@ class PendingQuery(Protocol):
         """Send one reply (BusError if the session or the query is gone)."""
         ...
 
-    def reply_error(self, message: str) -> None:
-        """Send an error reply (BusError if the session or the query is gone)."""
-        ...
-
     def close(self) -> None:
         """Finish the query: the querier's ``get`` returns once every replier closed."""
         ...

@@ -37,7 +37,6 @@ class FakeQuery:
     key: str
     payload: bytes = b""
     replies: list[bytes] = field(default_factory=list)
-    errors: list[str] = field(default_factory=list)
     closed: bool = False
     fail: bool = False
 
@@ -46,10 +45,6 @@ class FakeQuery:
         if self.fail:
             raise BusError(f"the querier of {self.key} is gone")
         self.replies.append(payload)
-
-    def reply_error(self, message: str) -> None:
-        """Record an error reply."""
-        self.errors.append(message)
 
     def close(self) -> None:
         """Mark the query finished."""
