@@ -45,7 +45,7 @@ def run(args: argparse.Namespace) -> int:
     try:
         problem = load_problem(args.file)
         solution = SOLVERS[args.algorithm](options).solve(problem)
-    except USER_ERRORS as exc:
+    except USER_ERRORS as exc:  # a file or solver error (TrackingError is a CoordinatorError)
         return fail(PROG, exc)
     try:
         args.json.write_text(json.dumps(solution.to_dict(), indent=1) + "\n", encoding="utf-8")

@@ -10,6 +10,7 @@ is measured (z = true position + N(0, R)) and counted as tracked.
 from __future__ import annotations
 
 import math
+import threading
 from dataclasses import dataclass
 from typing import Literal
 
@@ -95,9 +96,16 @@ class StepRecord:
 
 
 def run_scenario(
-    scenario: TrackScenario, solver: TrackingSolver, rng: np.random.Generator
+    scenario: TrackScenario,
+    solver: TrackingSolver,
+    rng: np.random.Generator,
+    *,
+    stop: threading.Event | None = None,
 ) -> list[StepRecord]:
-    """Run every step; ``tracked`` counts targets truly inside some MAV's FoV after moving."""
+    """Run every step; ``tracked`` counts targets truly inside some MAV's FoV after moving.
+
+    Setting ``stop`` ends the run before its next step (the records so far are returned).
+    """
     motion = scenario.target_motion(rng)
     fov = scenario.field_of_view()
     prims = PrimitiveSet(step_m=scenario.step_m, headings=scenario.headings)
@@ -112,6 +120,8 @@ def run_scenario(
     )
     out: list[StepRecord] = []
     for step in range(scenario.steps):
+        if stop is not None and stop.is_set():
+            break
         predicted = kf.predict(motion.nominal_velocity(kf.mean))
         problem, ends = build_problem(robot_xy, predicted, prims, fov)
         sol = solver.solve(problem)

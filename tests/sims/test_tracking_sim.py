@@ -2,11 +2,14 @@
 
 from __future__ import annotations
 
+import threading
+
 import numpy as np
 import pytest
 
+from coordinator.tracking.model import TrackingProblem
 from coordinator.tracking.registry import SOLVERS
-from coordinator.tracking.solver import SolverOptions
+from coordinator.tracking.solver import SolverOptions, TrackingSolution
 from sims.errors import TrackingRunError
 from sims.tracking_motion import ExpandingPlume, LinearDrift
 from sims.tracking_sim import TrackScenario, run_scenario
@@ -61,3 +64,22 @@ def test_scenario_rejects_bad_values() -> None:
         TrackScenario(fov_size_m=0.0)
     with pytest.raises(TrackingRunError, match="motion"):
         TrackScenario(motion="tide")  # type: ignore[arg-type]  # deliberately wrong
+
+
+def test_stop_ends_the_run_after_the_current_step() -> None:
+    """A stop set during step 2 leaves exactly the records of steps 0 and 1."""
+    sc = TrackScenario(robots=3, targets=6, steps=5)
+    stop = threading.Event()
+    greedy = SOLVERS["greedy"](SolverOptions())
+
+    class StopAfterTwo:
+        calls = 0
+
+        def solve(self, problem: TrackingProblem) -> TrackingSolution:
+            self.calls += 1
+            if self.calls == 2:
+                stop.set()
+            return greedy.solve(problem)
+
+    recs = run_scenario(sc, StopAfterTwo(), np.random.default_rng(0), stop=stop)
+    assert [r.step for r in recs] == [0, 1]
