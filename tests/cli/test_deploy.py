@@ -47,7 +47,9 @@ def test_exploration_through_a_standalone_router(tmp_path: Path) -> None:
         for proc in procs[1:]:
             assert proc.wait(timeout=30) == 0
         router.send_signal(signal.SIGTERM)
-        assert router.wait(timeout=30) == 0
+        assert (
+            router.wait(timeout=30) == 128 + signal.SIGTERM
+        )  # death by SIGTERM, as shells report it
     finally:
         for proc in [router, *procs]:
             if proc.poll() is None:
