@@ -5,17 +5,17 @@ Two sources of instances: the authors' t50 benchmark files (50 targets, degree 2
 (thesis section 3.4). For every setting (targets, degree, robots) and algorithm the table
 holds min, mean and max of the targets covered over the instances (the thesis uses 10).
 A second experiment sweeps h: local/optimal coverage, rounds (3 h) and the share of robots
-inside a robot's 3h-hop view.
+inside a robot's 3h-hop view. The authors' own results are read by ``tracking_reference``;
+the pictures are drawn by ``experiments.plots.tracking``.
 """
 
 from __future__ import annotations
 
-import csv
 import math
 import statistics
 import time
-from collections.abc import Callable, Iterator
-from dataclasses import asdict, dataclass
+from collections.abc import Callable, Iterator, Sequence
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Literal
 
@@ -27,19 +27,18 @@ from coordinator.tracking.readers import load_problem
 from coordinator.tracking.registry import SOLVERS
 from coordinator.tracking.solver import SolverOptions
 from coordinator.tracking.views import hop_distances, rounds_needed
-from sims.errors import TrackingRunError
+from experiments.errors import ExperimentError
 
 __all__ = [
     "CoverRow",
     "ExperimentConfig",
     "HRow",
-    "as_dicts",
-    "authors_reported",
+    "cover_text",
+    "h_sweep_text",
     "instances",
     "run_cover",
     "run_h_sweep",
     "summarise",
-    "write_rows",
 ]
 
 Source = Literal["authors", "generated"]
@@ -74,25 +73,30 @@ class ExperimentConfig:
 
     def __post_init__(self) -> None:
         if self.source not in ("authors", "generated"):
-            raise TrackingRunError(f"source must be 'authors' or 'generated', got {self.source!r}")
+            raise ExperimentError(f"source must be 'authors' or 'generated', got {self.source!r}")
         if not (self.robots and self.targets and self.degrees):
-            raise TrackingRunError("give at least one value of robots, targets and degrees")
+            raise ExperimentError("give at least one value of robots, targets and degrees")
         if min(self.robots) < 1 or min(self.targets) < 1 or min(self.degrees) < 1:
-            raise TrackingRunError("robots, targets and degrees must be >= 1")
+            raise ExperimentError("robots, targets and degrees must be >= 1")
         if self.instances < 1:
-            raise TrackingRunError(f"instances must be >= 1, got {self.instances}")
+            raise ExperimentError(f"instances must be >= 1, got {self.instances}")
         unknown = sorted(set(self.algorithms) - set(SOLVERS))
         if unknown or not self.algorithms:
-            raise TrackingRunError(f"unknown algorithms {unknown}; choose from {tuple(SOLVERS)}")
+            raise ExperimentError(f"unknown algorithms {unknown}; choose from {tuple(SOLVERS)}")
         if self.h < 1 or not (math.isfinite(self.epsilon) and self.epsilon > 0):
-            raise TrackingRunError("h must be >= 1 and epsilon finite and > 0")
+            raise ExperimentError("h must be >= 1 and epsilon finite and > 0")
         if self.source == "authors" and self.data_dir is None:
-            raise TrackingRunError("source 'authors' needs data_dir (the folder holding t50)")
+            raise ExperimentError("source 'authors' needs data_dir (the folder holding t50)")
 
 
 @dataclass(frozen=True, slots=True, kw_only=True)
 class CoverRow:
-    """One algorithm on one instance."""
+    """One algorithm on one instance (a row of ``fig34_<source>.csv``).
+
+    ``covered`` is what the algorithm covered; ``solve_time_s`` and ``rounds`` are measured
+    for our algorithms, and for the authors' rows (``authors-*``) hold what the authors
+    report, NaN where they report nothing (see ``tracking_reference``).
+    """
 
     source: str
     targets: int
@@ -102,7 +106,7 @@ class CoverRow:
     algorithm: str
     covered: int
     solve_time_s: float
-    rounds: int
+    rounds: int | float
 
 
 @dataclass(frozen=True, slots=True, kw_only=True)
@@ -137,7 +141,7 @@ def instances(
         if data_dir is not None and cfg.source == "authors":
             f = _authors_file(data_dir, targets, degree, robots, k)
             if not f.is_file():
-                raise TrackingRunError(
+                raise ExperimentError(
                     f"no authors' instance {f.name} for {robots} robots, {targets} targets, "
                     f"degree {degree}; the benchmark has targets 50, degrees 2/4/8, "
                     "robots 4-20 and 20 instances"
@@ -183,51 +187,7 @@ def run_cover(cfg: ExperimentConfig, progress: Progress | None = None) -> list[C
     return rows
 
 
-def authors_reported(cfg: ExperimentConfig) -> list[CoverRow]:
-    """The authors' own results (CPLEX optimum, their local h = 2) for the same settings.
-
-    Read from ``t50_results.csv`` next to ``t50``; algorithms ``authors-optimal`` and
-    ``authors-local``.
-    """
-    if cfg.data_dir is None:
-        raise TrackingRunError("the authors' results need data_dir")
-    path = cfg.data_dir / "t50_results.csv"
-    want = {(t, d, r) for t in cfg.targets for d in cfg.degrees for r in cfg.robots}
-    rows: list[CoverRow] = []
-    try:
-        with open(path, encoding="utf-8") as fh:
-            for line, rec in enumerate(csv.DictReader(fh), start=2):
-                try:
-                    key = (int(rec["targets"]), int(rec["degree"]), int(rec["robots"]))
-                    k = int(rec["instance_index"])
-                    values = (int(rec["optimal_covered"]), int(rec["local_covered"]))
-                    cplex_s = float(rec["cplex_time_s"])
-                except (KeyError, TypeError, ValueError) as exc:
-                    raise TrackingRunError(f"{path}: line {line} is malformed ({exc})") from exc
-                if key not in want or k > cfg.instances:
-                    continue
-                for name, value, secs in zip(
-                    ("authors-optimal", "authors-local"), values, (cplex_s, 0.0), strict=True
-                ):
-                    rows.append(
-                        CoverRow(
-                            source=cfg.source,
-                            targets=key[0],
-                            degree=key[1],
-                            robots=key[2],
-                            instance=k,
-                            algorithm=name,
-                            covered=value,
-                            solve_time_s=secs,
-                            rounds=0 if name == "authors-optimal" else rounds_needed(2),
-                        )
-                    )
-    except OSError as exc:
-        raise TrackingRunError(f"cannot read {path}: {exc.strerror}") from exc
-    return rows
-
-
-def summarise(rows: list[CoverRow]) -> list[dict[str, float | int | str]]:
+def summarise(rows: Sequence[CoverRow]) -> list[dict[str, float | int | str]]:
     """Min, mean and max covered per (source, targets, degree, robots, algorithm)."""
     groups: dict[tuple[str, int, int, int, str], list[int]] = {}
     for r in rows:
@@ -263,7 +223,7 @@ def run_h_sweep(
 ) -> list[HRow]:
     """Local coverage against the optimum, rounds and view share for each h."""
     if not h_values or min(h_values) < 1:
-        raise TrackingRunError("h values must be >= 1")
+        raise ExperimentError("h values must be >= 1")
     rows: list[HRow] = []
     optimal = SOLVERS["optimal"](SolverOptions())
     for k, problem in instances(cfg, targets, degree, robots):
@@ -291,17 +251,28 @@ def run_h_sweep(
     return rows
 
 
-def write_rows(path: Path, rows: list[dict[str, float | int | str]]) -> None:
-    """Write dict rows as CSV (header from the first row)."""
-    if not rows:
-        raise TrackingRunError(f"nothing to write to {path}")
-    path.parent.mkdir(parents=True, exist_ok=True)
-    with open(path, "w", newline="", encoding="utf-8") as fh:
-        writer = csv.DictWriter(fh, fieldnames=list(rows[0]))
-        writer.writeheader()
-        writer.writerows(rows)
+def cover_text(summary: Sequence[dict[str, float | int | str]]) -> str:
+    """The console table of ``summarise``'s rows."""
+    lines = ["source     T  deg  R  algorithm        min   mean    max"]
+    for s in summary:
+        lines.append(
+            f"{s['source']:<9} {s['targets']:>3} {s['degree']:>3} {s['robots']:>3}  "
+            f"{s['algorithm']:<15} {s['covered_min']:>4} {float(s['covered_mean']):>6.2f} "
+            f"{s['covered_max']:>6}"
+        )
+    return "\n".join(lines)
 
 
-def as_dicts(rows: list[CoverRow] | list[HRow]) -> list[dict[str, float | int | str]]:
-    """Dataclass rows as plain dicts."""
-    return [asdict(r) for r in rows]
+def h_sweep_text(rows: Sequence[HRow]) -> str:
+    """One console line per h: rounds, mean local and optimal coverage, mean view share."""
+    lines = []
+    for h in sorted({r.h for r in rows}):
+        sel = [r for r in rows if r.h == h]
+        loc = sum(r.local_covered for r in sel) / len(sel)
+        opt = sum(r.optimal_covered for r in sel) / len(sel)
+        share = sum(r.view_share for r in sel) / len(sel)
+        lines.append(
+            f"h={h}: rounds {sel[0].rounds}, local {loc:.2f} / optimal {opt:.2f} "
+            f"covered, view share {share:.2f}"
+        )
+    return "\n".join(lines)

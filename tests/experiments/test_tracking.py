@@ -1,22 +1,19 @@
-"""Fig. 3.4 experiment: per-instance optimality, the authors' optimum, the h sweep, the CLI."""
+"""Fig. 3.4 experiment: per-instance optimality, the authors' values, the h sweep, the CLI."""
 
 from __future__ import annotations
 
 import argparse
 import csv
+import math
 from pathlib import Path
 
 import pytest
 
 from cli.experiment_tracking import register, run
-from experiments.tracking import (
-    ExperimentConfig,
-    authors_reported,
-    run_cover,
-    run_h_sweep,
-    summarise,
-)
-from sims.errors import TrackingRunError
+from coordinator.tracking.registry import SOLVERS
+from experiments.errors import ExperimentError
+from experiments.tracking import ExperimentConfig, run_cover, run_h_sweep, summarise
+from experiments.tracking_reference import authors_reported
 
 TINY = ExperimentConfig(source="generated", robots=(3, 5), targets=(8,), degrees=(2,), instances=3)
 
@@ -38,7 +35,7 @@ def test_summary_is_min_mean_max_over_instances() -> None:
         assert float(s["covered_min"]) <= float(s["covered_mean"]) <= float(s["covered_max"])
 
 
-def test_optimum_matches_the_authors_cplex_results(shared_data: Path) -> None:
+def test_optimum_matches_the_authors_cplex_results(test_data: Path) -> None:
     """On the authors' files our optimum equals their CPLEX optimum instance by instance."""
     cfg = ExperimentConfig(
         source="authors",
@@ -46,7 +43,7 @@ def test_optimum_matches_the_authors_cplex_results(shared_data: Path) -> None:
         degrees=(2, 4),
         instances=3,
         algorithms=("optimal",),
-        data_dir=shared_data / "sata",
+        data_dir=test_data / "sata",
     )
     ours = {(r.degree, r.robots, r.instance): r.covered for r in run_cover(cfg)}
     theirs = {
@@ -55,6 +52,48 @@ def test_optimum_matches_the_authors_cplex_results(shared_data: Path) -> None:
         if r.algorithm == "authors-optimal"
     }
     assert ours == theirs and len(ours) == 12
+
+
+def test_authors_rows_are_nan_where_the_authors_report_nothing(test_data: Path) -> None:
+    """Reported rows carry the authors' numbers, and NaN (never 0) for what they do not give."""
+    cfg = ExperimentConfig(
+        source="authors", robots=(4,), degrees=(2,), instances=2, data_dir=test_data / "sata"
+    )
+    rows = authors_reported(cfg)
+    assert [(r.instance, r.algorithm) for r in rows] == [
+        (1, "authors-optimal"),
+        (1, "authors-local"),
+        (2, "authors-optimal"),
+        (2, "authors-local"),
+    ]
+    first_optimal, first_local = rows[0], rows[1]
+    assert (first_optimal.covered, first_local.covered) == (41, 34)  # t50_results.csv line 2
+    assert first_optimal.solve_time_s == 0.465042  # the authors' CPLEX time
+    assert math.isnan(first_local.solve_time_s)
+    assert all(math.isnan(r.rounds) for r in rows)
+
+
+def test_command_writes_nan_for_unreported_authors_values(tmp_path: Path) -> None:
+    """In fig34_authors.csv our rows hold measurements and the authors' rows NaN or theirs."""
+    parser = argparse.ArgumentParser()
+    register(parser.add_subparsers())
+    argv = ["experiment-tracking", "--source", "authors", "--robots", "4", "--degrees", "2"]
+    argv += ["--instances", "1", "--h-values", "", "--out", str(tmp_path)]
+    assert run(parser.parse_args(argv)) == 0
+    with open(tmp_path / "fig34_authors.csv", encoding="utf-8") as fh:
+        rows = {r["algorithm"]: r for r in csv.DictReader(fh)}
+    assert rows["authors-local"]["solve_time_s"] == rows["authors-local"]["rounds"] == "nan"
+    assert rows["authors-optimal"]["rounds"] == "nan"
+    assert float(rows["authors-optimal"]["solve_time_s"]) == 0.465042
+    assert rows["local"]["rounds"] == "6" and float(rows["local"]["solve_time_s"]) > 0
+
+
+def test_every_registered_solver_can_run_the_experiment() -> None:
+    """The experiment accepts every name of the solver registry."""
+    cfg = ExperimentConfig(
+        robots=(3,), targets=(6,), degrees=(2,), instances=1, algorithms=tuple(SOLVERS)
+    )
+    assert sorted({r.algorithm for r in run_cover(cfg)}) == sorted(SOLVERS)
 
 
 def test_h_sweep_rounds_are_three_per_layer() -> None:
@@ -70,7 +109,7 @@ def test_h_sweep_rounds_are_three_per_layer() -> None:
 def test_missing_authors_instance_is_named() -> None:
     """A setting the benchmark does not have is refused with a clear message."""
     cfg = ExperimentConfig(source="authors", robots=(5,), degrees=(2,), data_dir=Path("nowhere"))
-    with pytest.raises(TrackingRunError, match="no authors' instance"):
+    with pytest.raises(ExperimentError, match="no authors' instance"):
         run_cover(cfg)
 
 
@@ -81,7 +120,7 @@ def test_malformed_results_file_is_refused(tmp_path: Path) -> None:
         "50,2,4,1,forty,34,0.4\n"
     )
     cfg = ExperimentConfig(source="authors", robots=(4,), degrees=(2,), data_dir=tmp_path)
-    with pytest.raises(TrackingRunError, match="line 2"):
+    with pytest.raises(ExperimentError, match="line 2"):
         authors_reported(cfg)
 
 
