@@ -11,7 +11,8 @@ from agents.base import AgentConfig, AgentStats, VehicleAgent
 from agents.errors import AgentConfigError, AgentError
 from agents.explorer import ExplorerAgent
 from agents.inspector import InspectionAgent
-from agents.tracking_peer import LocalDecider, PeerConfig, PeerWorker, TrackingPeer
+from agents.tracking_peer import LocalDecider, PeerConfig, TrackingPeer
+from agents.tracking_worker import PeerWorker
 
 __all__ = [
     "AgentConfig",

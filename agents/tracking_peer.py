@@ -23,24 +23,25 @@ The stall timer is adaptive, because most silences are not losses: agents sharin
 process (and its interpreter lock) are often merely slow. The first re-send comes after
 ``max(resend_after_s, resend_round_factor * longest of the last rounds)`` without progress;
 each further one waits twice as long (up to ``resend_max_s``); a neighbour's round
-arriving resets the back-off.
-An agent without neighbours publishes nothing.
+arriving resets the back-off. An agent without neighbours publishes nothing.
+
+The bookkeeping of rounds (held, sent, answered, the stall timer) is
+:class:`~agents.tracking_round.RoundBook`; :class:`~agents.tracking_worker.PeerWorker` runs
+a peer on its own thread.
 """
 
 from __future__ import annotations
 
-import collections
 import dataclasses
 import logging
 import math
-import queue
-import threading
 import time
 from collections.abc import Callable, Iterable, Mapping
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from typing import Generic, Literal, Protocol, TypeVar
 
 from agents.errors import AgentConfigError
+from agents.tracking_round import Position, RoundBook, SentRound
 from protocol.bus import Bus, Inbox, Publisher
 from protocol.codec import decode, encode
 from protocol.errors import KeyExprError, ProtocolError
@@ -52,7 +53,6 @@ __all__ = [
     "LocalDecider",
     "PeerConfig",
     "PeerStats",
-    "PeerWorker",
     "StepInput",
     "StepResult",
     "TrackingPeer",
@@ -186,17 +186,6 @@ class _Counters:
     ignored: int = 0
 
 
-@dataclass(slots=True)
-class _State:
-    pending: dict[tuple[int, int, str], TrackRound] = field(default_factory=dict)
-    last: list[tuple[tuple[int, int], bytes, bytes]] = field(default_factory=list)
-    subscribed: set[str] = field(default_factory=set)
-    rejected_kinds: set[str] = field(default_factory=set)
-    position: tuple[int, int] = (-1, -1)
-    answered: dict[tuple[int, int], float] = field(default_factory=dict)
-    round_s: collections.deque[float] = field(default_factory=collections.deque)
-
-
 class TrackingPeer(Generic[D]):
     """One agent's side of the rounds; drive it from one thread (its bus is not shared)."""
 
@@ -212,7 +201,14 @@ class TrackingPeer(Generic[D]):
         self.decider = decider
         self._clock = clock
         self._inbox = Inbox()
-        self._state = _State()
+        self._book = RoundBook(
+            rounds=config.rounds,
+            resend_after_s=config.resend_after_s,
+            resend_max_s=config.resend_max_s,
+            resend_round_factor=config.resend_round_factor,
+        )
+        self._subscribed: set[str] = set()
+        self._rejected_kinds: set[str] = set()
         self._count = _Counters()
         self.publisher: Publisher = bus.publisher(self.key_of(config.agent_id), "control")
 
@@ -226,9 +222,9 @@ class TrackingPeer(Generic[D]):
         The bus offers no way to drop one subscription, so former neighbours stay
         subscribed; their messages are counted and ignored unless they are neighbours again.
         """
-        for n in sorted(set(neighbours) - self._state.subscribed - {self.config.agent_id}):
+        for n in sorted(set(neighbours) - self._subscribed - {self.config.agent_id}):
             self.bus.subscribe(self.key_of(n), self._inbox, _TAG)
-            self._state.subscribed.add(n)
+            self._subscribed.add(n)
 
     def totals(self) -> PeerStats:
         """Traffic since the peer was made (``rounds`` and ``wall_s`` are not tracked here)."""
@@ -260,26 +256,24 @@ class TrackingPeer(Generic[D]):
         missing: tuple[str, ...] = ()
         done = 0
         for k in range(self.config.rounds):
-            self._state.position = (job.step, k)
-            self._drop_old(job.step, k)
+            self._count.ignored += self._book.move_to((job.step, k))
             if not neighbours:
                 done = k + 1  # nobody listens for this round and nothing can arrive
                 continue
             started = self._clock()
             self._send(job.step, k, known if self.config.flood == "all" else fresh)
-            missing = self._await_round(job.step, k, neighbours)
+            missing = self._await_round((job.step, k), neighbours)
             if missing:
                 break
-            self._note_round(self._clock() - started)
+            self._book.round_took(self._clock() - started)
             fresh = {}
             for n in neighbours:
-                for rid, rec in self._state.pending.pop((job.step, k, n)).records().items():
+                for rid, rec in self._book.take((job.step, k), n).records().items():
                     if rid not in known:
                         known[rid] = rec
                         fresh[rid] = rec
             done = k + 1
-        self._state.position = (job.step, self.config.rounds)
-        self._drop_old(job.step, self.config.rounds)
+        self._count.ignored += self._book.move_to((job.step, self.config.rounds))
         decision = None if missing else self.decider.decide(me, dict(sorted(known.items())))
         c = self._count
         stats = PeerStats(
@@ -311,42 +305,25 @@ class TrackingPeer(Generic[D]):
         self._count.bytes_sent += len(payload)
         # Kept with its "stalled" twin, so a re-send needs no re-encoding.
         twin = encode(dataclasses.replace(msg, stalled=True))
-        self._state.last = [*self._state.last[-1:], ((step, k), payload, twin)]
+        self._book.sent(SentRound(position=(step, k), plain=payload, stalled=twin))
 
-    def _resend(self, position: tuple[int, int], *, stalled: bool) -> bool:
+    def _resend(self, position: Position, *, stalled: bool) -> bool:
         """Re-publish this agent's round at ``position`` if it still holds it."""
-        for pos, plain, twin in self._state.last:
-            if pos == position:
-                payload = twin if stalled else plain
-                self.publisher.put(payload)
-                self._count.resent += 1
-                self._count.bytes_resent += len(payload)
-                return True
-        return False
+        payload = self._book.payload(position, stalled=stalled)
+        if payload is None:
+            return False
+        self.publisher.put(payload)
+        self._count.resent += 1
+        self._count.bytes_resent += len(payload)
+        return True
 
-    def _note_round(self, duration_s: float) -> None:
-        recent = self._state.round_s
-        recent.append(duration_s)
-        while len(recent) > max(self.config.rounds, 1):
-            recent.popleft()
-
-    def _first_wait_s(self) -> float:
-        """Wait before a stall's first re-send: a multiple of the longest recent round."""
-        slowest = max(self._state.round_s, default=0.0)
-        cfg = self.config
-        return min(max(cfg.resend_after_s, cfg.resend_round_factor * slowest), cfg.resend_max_s)
-
-    def _await_round(self, step: int, k: int, neighbours: tuple[str, ...]) -> tuple[str, ...]:
-        """Wait for every neighbour's round k; return those still missing at the deadline."""
+    def _await_round(self, position: Position, neighbours: tuple[str, ...]) -> tuple[str, ...]:
+        """Wait for every neighbour's round at ``position``; return those missing at the end."""
+        book = self._book
         deadline = self._clock() + self.config.round_timeout_s
-        pending = self._state.pending
-
-        def missing() -> tuple[str, ...]:
-            return tuple(n for n in neighbours if (step, k, n) not in pending)
-
         self.service()
-        lacking = missing()
-        wait_s = self._first_wait_s()
+        lacking = book.missing(position, neighbours)
+        wait_s = book.first_wait_s()
         resend_at = self._clock() + wait_s
         while lacking:
             now = self._clock()
@@ -355,14 +332,13 @@ class TrackingPeer(Generic[D]):
                 log.warning(
                     "%s: step %d round %d timed out waiting for %s",
                     self.config.agent_id,
-                    step,
-                    k,
+                    *position,
                     ", ".join(lacking),
                 )
                 return lacking
             if now >= resend_at:
-                self._resend((step, k), stalled=True)
-                wait_s = min(2.0 * wait_s, self.config.resend_max_s)
+                self._resend(position, stalled=True)
+                wait_s = book.next_wait_s(wait_s)
                 resend_at = now + wait_s
                 continue
             envelope = self._inbox.get(min(left, resend_at - now))
@@ -370,9 +346,9 @@ class TrackingPeer(Generic[D]):
                 continue
             self._accept(envelope.key, envelope.payload)
             self.service()
-            still = missing()
+            still = book.missing(position, neighbours)
             if len(still) < len(lacking):  # progress: restart the back-off
-                wait_s = self._first_wait_s()
+                wait_s = book.first_wait_s()
                 resend_at = self._clock() + wait_s
             lacking = still
         return ()
@@ -391,92 +367,20 @@ class TrackingPeer(Generic[D]):
             return
         if msg.stalled:
             self._answer((msg.step, msg.round_index))
-        slot = (msg.step, msg.round_index, sender)
-        if (msg.step, msg.round_index) < self._state.position or slot in self._state.pending:
+        if not self._book.offer(sender, msg):
             self._count.ignored += 1  # a duplicate, or a round already finished
-            return
-        self._state.pending[slot] = msg
 
-    def _answer(self, position: tuple[int, int]) -> None:
+    def _answer(self, position: Position) -> None:
         """Re-send our round at ``position`` to a stalled neighbour (once per interval)."""
         now = self._clock()
-        answered = self._state.answered
-        if now - answered.get(position, -math.inf) < self.config.resend_after_s:
-            return  # one answer serves every neighbour that asked meanwhile
-        if self._resend(position, stalled=False):
-            answered[position] = now
-
-    def _drop_old(self, step: int, k: int) -> None:
-        answered = self._state.answered
-        for pos in [p for p in answered if p < (step, k - 1)]:
-            del answered[pos]
-        pending = self._state.pending
-        for slot in [s for s in pending if (s[0], s[1]) < (step, k)]:
-            del pending[slot]
-            self._count.ignored += 1  # e.g. a former neighbour's round
+        # One answer serves every neighbour that asked meanwhile.
+        if self._book.answer_due(position, now) and self._resend(position, stalled=False):
+            self._book.answered(position, now)
 
     def _reject(self, kind: str, text: str) -> None:
         self._count.ignored += 1
-        if kind not in self._state.rejected_kinds:
-            self._state.rejected_kinds.add(kind)
+        if kind not in self._rejected_kinds:
+            self._rejected_kinds.add(kind)
             log.warning(
                 "%s: %s (further ones of this kind are not logged)", self.config.agent_id, text
             )
-
-
-class PeerWorker(Generic[D]):
-    """Runs a peer's steps on its own thread: submit step inputs, collect results.
-
-    While idle the thread keeps servicing the peer's inbox (every ``resend_after_s``), so a
-    neighbour that is still finishing a step gets its stalled rounds answered.
-    """
-
-    def __init__(self, peer: TrackingPeer[D]) -> None:
-        self.peer = peer
-        self._jobs: queue.SimpleQueue[StepInput | None] = queue.SimpleQueue()
-        self._results: queue.SimpleQueue[StepResult[D] | BaseException] = queue.SimpleQueue()
-        self._thread = threading.Thread(
-            target=self._loop, name=f"track-{peer.config.agent_id}", daemon=True
-        )
-
-    def start(self) -> None:
-        """Start the thread."""
-        self._thread.start()
-
-    def submit(self, job: StepInput) -> None:
-        """Queue one step."""
-        self._jobs.put(job)
-
-    def result(self, timeout_s: float) -> StepResult[D]:
-        """The next step's result; re-raises what the step raised.
-
-        Raises:
-            TimeoutError: No result within ``timeout_s``.
-        """
-        try:
-            got = self._results.get(timeout=timeout_s)
-        except queue.Empty:
-            raise TimeoutError(f"{self.peer.config.agent_id}: no result in {timeout_s} s") from None
-        if isinstance(got, BaseException):
-            raise got
-        return got
-
-    def stop(self, timeout_s: float) -> bool:
-        """Ask the thread to end and join it; return whether it ended."""
-        self._jobs.put(None)
-        self._thread.join(timeout_s)
-        return not self._thread.is_alive()
-
-    def _loop(self) -> None:
-        while True:
-            try:
-                job = self._jobs.get(timeout=self.peer.config.resend_after_s)
-            except queue.Empty:
-                self.peer.service()
-                continue
-            if job is None:
-                return
-            try:
-                self._results.put(self.peer.run_step(job))
-            except Exception as exc:  # handed to the owner, who re-raises it
-                self._results.put(exc)

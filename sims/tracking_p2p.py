@@ -18,14 +18,8 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 from types import TracebackType
 
-from agents.tracking_peer import (
-    FloodMode,
-    PeerConfig,
-    PeerStats,
-    PeerWorker,
-    StepInput,
-    TrackingPeer,
-)
+from agents.tracking_peer import FloodMode, PeerConfig, PeerStats, StepInput, TrackingPeer
+from agents.tracking_worker import PeerWorker
 from coordinator.tracking.errors import TrackingError
 from coordinator.tracking.layered import LocalDecision
 from coordinator.tracking.model import TrackingProblem, covered_targets, wta_objective

@@ -1,4 +1,4 @@
-"""Peer-to-peer flooding rounds over a loopback bus, and the TrackRound message."""
+"""Peer-to-peer flooding rounds over a loopback bus, their bookkeeping, the TrackRound message."""
 
 from __future__ import annotations
 
@@ -12,7 +12,9 @@ from hypothesis import given
 from hypothesis import strategies as st
 
 from agents.errors import AgentConfigError
-from agents.tracking_peer import PeerConfig, PeerWorker, StepInput, StepResult, TrackingPeer
+from agents.tracking_peer import PeerConfig, StepInput, StepResult, TrackingPeer
+from agents.tracking_round import RoundBook, SentRound
+from agents.tracking_worker import PeerWorker
 from protocol import codec
 from protocol.bus import Bus, BusConfig, Envelope, Inbox, wait_until
 from protocol.errors import FieldError
@@ -270,3 +272,60 @@ def test_peer_config_rejects_bad_values() -> None:
         PeerConfig(fleet="t", agent_id="a", rounds=1, resend_after_s=0.5, resend_max_s=0.1)
     with pytest.raises(AgentConfigError, match="resend_round_factor"):
         PeerConfig(fleet="t", agent_id="a", rounds=1, resend_round_factor=float("nan"))
+
+
+def _book(**kw: float) -> RoundBook:
+    opts = {"resend_after_s": 0.1, "resend_max_s": 1.0, "resend_round_factor": 2.0} | kw
+    return RoundBook(rounds=2, **opts)
+
+
+def test_round_book_keeps_each_round_once_and_none_from_the_past() -> None:
+    """A duplicate, or a round for a position already passed, is not kept."""
+    book = _book()
+    book.move_to((1, 0))
+    assert book.offer("b", TrackRound.pack("b", 1, 0, {}))
+    assert not book.offer("b", TrackRound.pack("b", 1, 0, {}))
+    assert not book.offer("c", TrackRound.pack("c", 0, 5, {}))
+    assert book.missing((1, 0), ("b", "c")) == ("c",)
+    assert book.take((1, 0), "b").agent_id == "b"
+    assert book.missing((1, 0), ("b",)) == ("b",)
+
+
+def test_round_book_drops_rounds_it_moves_past() -> None:
+    """Moving on drops the held rounds of earlier positions and says how many."""
+    book = _book()
+    book.move_to((0, 0))
+    for k in range(3):
+        book.offer("b", TrackRound.pack("b", 0, k, {}))
+    assert book.move_to((0, 2)) == 2
+    assert book.missing((0, 2), ("b",)) == ()
+
+
+def test_round_book_holds_the_two_latest_sent_rounds() -> None:
+    """Only the last two sent rounds can be re-sent, plain or flagged stalled."""
+    book = _book()
+    for k in range(3):
+        book.sent(SentRound(position=(0, k), plain=b"p%d" % k, stalled=b"s%d" % k))
+    assert book.payload((0, 0), stalled=False) is None
+    assert book.payload((0, 1), stalled=False) == b"p1"
+    assert book.payload((0, 2), stalled=True) == b"s2"
+
+
+def test_round_book_answers_a_stall_once_per_interval() -> None:
+    """A position answered at t is due again only resend_after_s later."""
+    book = _book()
+    assert book.answer_due((0, 1), 5.0)
+    book.answered((0, 1), 5.0)
+    assert not book.answer_due((0, 1), 5.05)
+    assert book.answer_due((0, 1), 5.25)
+
+
+def test_round_book_stall_timer_follows_slow_rounds_and_is_capped() -> None:
+    """The first wait is factor * the slowest recent round (within bounds); waits double."""
+    book = _book()
+    assert book.first_wait_s() == 0.1
+    book.round_took(0.3)
+    assert book.first_wait_s() == pytest.approx(0.6)
+    book.round_took(2.0)
+    assert book.first_wait_s() == 1.0
+    assert book.next_wait_s(0.4) == 0.8 and book.next_wait_s(0.8) == 1.0
