@@ -1,6 +1,22 @@
-"""Multi-robot multi-target tracking (SATA, thesis ch. 3): model, readers and solvers."""
+"""Multi-robot multi-target tracking (SATA, thesis ch. 3): what a MAV team runs.
 
+The problem model and its files (``model``, ``readers``, ``generator``); the solver family
+(``solver``: the Protocol, one module per solver, ``registry.SOLVERS``); one dynamic step
+(``estimation``: a Kalman filter per target, ``dynamic``: footprints, primitives and the
+step's problem); and the local algorithm peer to peer (``views``, ``layered``, ``records``:
+robot records on the codec and the per-robot decision).
+"""
+
+from coordinator.tracking.dynamic import (
+    CircularFov,
+    FieldOfView,
+    PrimitiveSet,
+    SquareFov,
+    build_problem,
+    chosen_ends,
+)
 from coordinator.tracking.errors import TrackingError, TrackingFileError
+from coordinator.tracking.estimation import KalmanBank
 from coordinator.tracking.layered import LocalDecision, fractional_bound, local_decision
 from coordinator.tracking.local import bottleneck_value, run_local
 from coordinator.tracking.model import (
@@ -12,7 +28,7 @@ from coordinator.tracking.model import (
 )
 from coordinator.tracking.readers import load_problem, write_problem
 from coordinator.tracking.records import LayeredDecider, decode_robot, encode_robot
-from coordinator.tracking.registry import SOLVERS, make_solver
+from coordinator.tracking.registry import SOLVERS
 from coordinator.tracking.solver import (
     SolverFactory,
     SolverOptions,
@@ -23,18 +39,25 @@ from coordinator.tracking.views import cut_view, merge_records, rounds_needed
 
 __all__ = [
     "SOLVERS",
+    "CircularFov",
+    "FieldOfView",
+    "KalmanBank",
     "LayeredDecider",
     "LocalDecision",
     "Primitive",
+    "PrimitiveSet",
     "Robot",
     "SolverFactory",
     "SolverOptions",
+    "SquareFov",
     "TrackingError",
     "TrackingFileError",
     "TrackingProblem",
     "TrackingSolution",
     "TrackingSolver",
     "bottleneck_value",
+    "build_problem",
+    "chosen_ends",
     "covered_targets",
     "cut_view",
     "decode_robot",
@@ -42,7 +65,6 @@ __all__ = [
     "fractional_bound",
     "load_problem",
     "local_decision",
-    "make_solver",
     "merge_records",
     "rounds_needed",
     "run_local",

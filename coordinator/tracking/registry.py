@@ -13,14 +13,13 @@ from types import MappingProxyType
 from typing import Final
 
 from coordinator.tracking.bottleneck import lp_solver
-from coordinator.tracking.errors import TrackingError
 from coordinator.tracking.greedy import greedy_solver
 from coordinator.tracking.local import local_solver
 from coordinator.tracking.milp import optimal_solver
 from coordinator.tracking.random_choice import random_solver
-from coordinator.tracking.solver import SolverFactory, SolverOptions, TrackingSolver
+from coordinator.tracking.solver import SolverFactory
 
-__all__ = ["SOLVERS", "make_solver"]
+__all__ = ["SOLVERS"]
 
 #: Every tracking solver by name. ``optimal``: WINNERTAKESALL (Eq. 3.1-3.2) by MILP;
 #: ``local``: the h-layer local algorithm of Sung et al.; ``greedy``: Tokekar et al.'s
@@ -35,15 +34,3 @@ SOLVERS: Final[Mapping[str, SolverFactory]] = MappingProxyType(
         "lp": lp_solver,
     }
 )
-
-
-def make_solver(name: str, options: SolverOptions | None = None) -> TrackingSolver:
-    """The solver registered under ``name``, built from ``options`` (default options).
-
-    Raises:
-        TrackingError: ``name`` is not registered (the message lists the names).
-    """
-    factory = SOLVERS.get(name)
-    if factory is None:
-        raise TrackingError(f"unknown algorithm {name!r}; choose one of {', '.join(SOLVERS)}")
-    return factory(options or SolverOptions())

@@ -9,7 +9,6 @@ import pytest
 from scipy.optimize import linprog
 
 from coordinator.tracking.bottleneck import solve_bottleneck
-from coordinator.tracking.errors import TrackingError
 from coordinator.tracking.exhaustive import exhaustive
 from coordinator.tracking.greedy import greedy
 from coordinator.tracking.milp import solve_cvxpy, solve_highs
@@ -22,7 +21,7 @@ from coordinator.tracking.model import (
 )
 from coordinator.tracking.random_choice import random_choice
 from coordinator.tracking.readers import load_problem
-from coordinator.tracking.registry import SOLVERS, make_solver
+from coordinator.tracking.registry import SOLVERS
 from coordinator.tracking.solver import SolverOptions
 from tests.coordinator.tracking.helpers import instance_path, sata_dir, small
 
@@ -134,12 +133,6 @@ def test_every_solver_is_at_most_the_brute_force_optimum(name: str) -> None:
 def test_registry_lists_the_thesis_algorithms_in_cli_order() -> None:
     """The registry holds the five solvers in the order the CLI shows them."""
     assert list(SOLVERS) == ["optimal", "local", "greedy", "random", "lp"]
-
-
-def test_unknown_solver_name_lists_the_registered_ones() -> None:
-    """make_solver refuses an unknown name and names every registered solver."""
-    with pytest.raises(TrackingError, match="optimal, local, greedy, random, lp"):
-        make_solver("cplex")
 
 
 def test_every_solver_handles_a_problem_where_nothing_is_seen() -> None:
