@@ -88,7 +88,7 @@ def register(subparsers: argparse._SubParsersAction[argparse.ArgumentParser]) ->
         "--listen",
         default=None,
         metavar="ENDPOINT",
-        help="p2p: endpoint the fleet's router listens on (default: a free loopback port)",
+        help="p2p: endpoint the fleet's router listens on; none: a free loopback port",
     )
     p.add_argument(
         "--endpoint",
