@@ -1,120 +1,176 @@
-"""``tandem-agent``: one vehicle as one process.
-
-Example::
-
-    tandem-agent --id ugv1 --kind ugv --world room_with_corner --start 1.0,2.5 \\
-        -e tcp/127.0.0.1:7447
-
-This module is a composition root: ``--backend sim`` wires the simulated vehicle and laser
-from ``sims`` and the grid planner from ``coordinator`` into an agent.
-"""
+"""``tandem-agent``: one vehicle as one process."""
 
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import logging
-import math
-import signal
-import threading
+import sys
 import time
+import tomllib
 from collections.abc import Sequence
 
 from agents.base import AgentConfig
-from agents.errors import AgentError
-from agents.explorer import ExplorerAgent
-from gridmap.errors import GridMapError
+from cli.common import (
+    USER_ERRORS,
+    ConfigFile,
+    HelpFormatter,
+    ListWorlds,
+    add_version,
+    configure_logging,
+    fail,
+    flags_given,
+    load_occupancy,
+    parse_xy,
+    stop_on_signals,
+)
 from protocol.bus import Bus, add_bus_arguments, bus_config_from_args
-from protocol.errors import ProtocolError
+from protocol.config import ConfigError, config_from_mapping
+from protocol.errors import ConnectInterruptedError
 
+PROG = "tandem-agent"
+DESCRIPTION = """\\
+Run one vehicle of a fleet: it joins the coordinator, follows its assignments, maps with its
+sensor and shares what it maps. With --backend sim the vehicle and its laser are simulated
+in --world.
+
+example:
+  tandem-agent --id ugv1 --world room_with_corner --start=-1.5,2.0 -e tcp/127.0.0.1:7447
+
+A start with a negative X is one word: --start=-1.5,2.0."""
 DEFAULT_CONNECT = "tcp/127.0.0.1:7447"
+DEFAULT_WORLD = "room_with_corner"
 #: An agent's link lease: a hung or cut-off vehicle is dropped after this (DESIGN.md "Presence").
 DEFAULT_LEASE_S = 2.0
-
-
-def parse_xy(text: str) -> tuple[float, float]:
-    """Parse ``X,Y`` in metres."""
-    try:
-        x_text, y_text = text.split(",")
-        x, y = float(x_text), float(y_text)
-    except ValueError as exc:
-        raise argparse.ArgumentTypeError(f"expected X,Y in metres, got {text!r}") from exc
-    if not (math.isfinite(x) and math.isfinite(y)):
-        raise argparse.ArgumentTypeError(f"X,Y must be finite numbers, got {text!r}")
-    return x, y
+_DEFAULTS = AgentConfig(agent_id="a")
+#: Flags that set AgentConfig fields (``--config`` gives the rest).
+_CONFIG_FLAGS = {
+    "id": "agent_id",
+    "kind": "kind",
+    "fleet": "fleet",
+    "horizon_m": "horizon_m",
+    "sense_step_m": "sense_step_m",
+}
 
 
 def build_parser() -> argparse.ArgumentParser:
     """The command line of ``tandem-agent``."""
-    parser = argparse.ArgumentParser(prog="tandem-agent", description="Run one vehicle.")
+    from sims.simulated import SimVehicleSpec
+
+    sim = SimVehicleSpec()
+    parser = argparse.ArgumentParser(
+        prog=PROG, description=DESCRIPTION, formatter_class=HelpFormatter
+    )
     parser.add_argument("--id", required=True, help="agent id, one key chunk (e.g. ugv1)")
-    parser.add_argument("--kind", choices=("ugv", "mav"), default="ugv")
-    parser.add_argument("--fleet", default="default")
-    parser.add_argument("--backend", choices=("sim",), default="sim")
-    parser.add_argument("--world", default=None, help="built-in world name or map YAML")
-    parser.add_argument("--start", type=parse_xy, required=True, help="X,Y in metres")
-    parser.add_argument("--speed-mps", type=float, default=0.5)
-    parser.add_argument("--robot-radius-m", type=float, default=0.2)
-    parser.add_argument("--laser-range-m", type=float, default=8.0)
-    parser.add_argument("--laser-resolution-deg", type=float, default=1.0)
-    parser.add_argument("--horizon-m", type=float, default=5.0)
-    parser.add_argument("--sense-step-m", type=float, default=0.5)
+    parser.add_argument(
+        "--kind", choices=("ugv", "mav"), default=_DEFAULTS.kind, help="what vehicle it is"
+    )
+    parser.add_argument("--fleet", default=_DEFAULTS.fleet, help="fleet name (one key chunk)")
+    parser.add_argument(
+        "--backend", choices=("sim",), default="sim", help="vehicle and sensor backend"
+    )
+    parser.add_argument("--world", default=DEFAULT_WORLD, help="map YAML or built-in world name")
+    parser.add_argument(
+        "--start", type=parse_xy, required=True, help="start X,Y in metres (map frame)"
+    )
+    parser.add_argument(
+        "--speed-mps", type=float, default=sim.speed_mps, help="vehicle speed in m/s"
+    )
+    parser.add_argument(
+        "--robot-radius-m",
+        type=float,
+        default=sim.robot_radius_m,
+        help="vehicle radius: paths keep this far from walls",
+    )
+    parser.add_argument(
+        "--laser-range-m", type=float, default=sim.laser_range_m, help="laser range in m"
+    )
+    parser.add_argument(
+        "--laser-resolution-deg",
+        type=float,
+        default=sim.laser_resolution_deg,
+        help="angle between laser rays in degrees",
+    )
+    parser.add_argument(
+        "--horizon-m",
+        type=float,
+        default=_DEFAULTS.horizon_m,
+        help="distance driven per iteration before replanning",
+    )
+    parser.add_argument(
+        "--sense-step-m",
+        type=float,
+        default=_DEFAULTS.sense_step_m,
+        help="distance between two scans while driving",
+    )
+    parser.add_argument(
+        "--config",
+        action=ConfigFile,
+        help="an AgentConfig TOML file; flags given on the command line override it",
+    )
+    parser.add_argument("--list-worlds", action=ListWorlds)
+    add_version(parser)
     add_bus_arguments(parser, default_mode="client")
     return parser
 
 
+def _config(args: argparse.Namespace, argv: Sequence[str]) -> AgentConfig:
+    """The agent's config: the --config file (if any), then every flag given explicitly."""
+    given = flags_given(build_parser(), argv)
+    changes = {
+        field: getattr(args, dest)
+        for dest, field in _CONFIG_FLAGS.items()
+        if args.config is None or dest in given
+    }
+    # A process identity, not simulation logic: a restarted agent is a new epoch.
+    changes["epoch"] = time.time_ns() // 1000
+    if args.config is None:
+        return AgentConfig(**changes)
+    try:
+        with args.config.open("rb") as handle:
+            data = tomllib.load(handle)
+    except OSError as exc:
+        raise ConfigError(f"cannot read config file {args.config}: {exc}") from exc
+    except tomllib.TOMLDecodeError as exc:
+        raise ConfigError(f"{args.config} is not valid TOML: {exc}") from exc
+    data.setdefault("agent_id", args.id)
+    base = config_from_mapping(AgentConfig, data, where=str(args.config))
+    return dataclasses.replace(base, **changes)
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     """Run one agent until the coordinator ends the run or SIGINT/SIGTERM."""
-    from gridmap.planning import GridPathPlanner
     from sims.errors import SimError
-    from sims.laser import LaserConfig
-    from sims.vehicle import SimLaser, SimVehicle
-    from sims.worlds import DEFAULT_WORLD, load_world
+    from sims.simulated import SimVehicleSpec, simulated_explorer
 
-    parser = build_parser()
-    args = parser.parse_args(argv)
-    logging.basicConfig(level=logging.INFO, format="%(asctime)s %(name)s %(message)s")
+    user_errors: tuple[type[Exception], ...] = (*USER_ERRORS, SimError)
+    words = list(sys.argv[1:] if argv is None else argv)
+    args = build_parser().parse_args(words)
+    configure_logging(default=logging.INFO)
     if not args.connect and args.mode == "client":
         args.connect = [DEFAULT_CONNECT]
     if args.lease_s is None:
         args.lease_s = DEFAULT_LEASE_S
-    stop = threading.Event()
-    signal.signal(signal.SIGINT, lambda *_: stop.set())
-    signal.signal(signal.SIGTERM, lambda *_: stop.set())
+    stop = stop_on_signals()
     try:
-        truth = load_world(args.world or DEFAULT_WORLD)
-        x_m, y_m = args.start
-        if not truth.is_free(x_m, y_m):
-            parser.error(f"--start {x_m},{y_m} is not on a free cell of the world")
-        config = AgentConfig(
-            agent_id=args.id,
-            kind=args.kind,
-            fleet=args.fleet,
-            horizon_m=args.horizon_m,
-            sense_step_m=args.sense_step_m,
-            epoch=time.time_ns() // 1000,  # a process identity, not simulation logic
+        config = _config(args, words)
+        truth = load_occupancy(args.world)
+        spec = SimVehicleSpec(
+            speed_mps=args.speed_mps,
+            robot_radius_m=args.robot_radius_m,
+            laser_range_m=args.laser_range_m,
+            laser_resolution_deg=args.laser_resolution_deg,
         )
-        vehicle = SimVehicle(
-            x_m=x_m, y_m=y_m, speed_mps=args.speed_mps, step_m=truth.geometry.resolution_m
-        )
-        sensor = SimLaser(
-            truth,
-            LaserConfig(
-                range_m=args.laser_range_m,
-                angular_resolution_rad=math.radians(args.laser_resolution_deg),
-            ),
-        )
-        with Bus(bus_config_from_args(args)) as bus:
-            agent = ExplorerAgent(
-                bus,
-                config,
-                vehicle=vehicle,
-                sensor=sensor,
-                planner=GridPathPlanner(args.robot_radius_m),
-            )
-            agent.run(stop)
-    except (ProtocolError, AgentError, SimError, GridMapError) as exc:
-        parser.exit(2, f"tandem-agent: {exc}\n")
-    return 0
+        if not truth.is_free(*args.start):
+            x_m, y_m = args.start
+            return fail(PROG, f"--start {x_m},{y_m} is not on a free cell of the world")
+        with Bus(bus_config_from_args(args), stop=stop) as bus:
+            simulated_explorer(bus, config, truth, args.start, spec).run(stop)
+    except ConnectInterruptedError:
+        pass  # stopped while waiting for the coordinator: the signal's exit code below
+    except user_errors as exc:
+        return fail(PROG, exc)
+    return stop.exit_code if stop.by_signal else 0
 
 
 if __name__ == "__main__":

@@ -24,7 +24,6 @@ from pathlib import Path
 import numpy as np
 
 from agents.base import AgentConfig
-from agents.explorer import ExplorerAgent
 from coordinator.allocation import make_allocator
 from coordinator.exploration import ExplorationConfig
 from coordinator.services.exploration import (
@@ -35,13 +34,12 @@ from coordinator.services.exploration import (
 )
 from coordinator.services.result_io import load_result
 from gridmap.occupancy import OccupancyMap
-from gridmap.planning import GridPathPlanner, traversable
+from gridmap.planning import traversable
 from protocol.bus import Bus, BusConfig
 from protocol.config import load_config
 from sims.endpoints import free_loopback_endpoint
 from sims.errors import SimError
-from sims.laser import LaserConfig
-from sims.vehicle import SimLaser, SimVehicle
+from sims.simulated import SimVehicleSpec, simulated_explorer
 from sims.worlds import load_world
 
 log = logging.getLogger(__name__)
@@ -79,17 +77,8 @@ class ExploreScenario:
             raise FleetError(f"give {self.ugvs} starts, got {len(self.starts)}")
         if self.seed < 0:
             raise FleetError(f"seed must be >= 0 (numpy seeds are non-negative), got {self.seed}")
-        if not (math.isfinite(self.robot_radius_m) and self.robot_radius_m >= 0):
-            raise FleetError(
-                f"robot_radius_m must be a finite number >= 0, got {self.robot_radius_m}"
-            )
-        for name in (
-            "speed_mps",
-            "laser_range_m",
-            "laser_resolution_deg",
-            "horizon_m",
-            "sense_step_m",
-        ):
+        _ = self.vehicle_spec  # validates speed, radius and laser (SimError)
+        for name in ("horizon_m", "sense_step_m"):
             value = getattr(self, name)
             if not (math.isfinite(value) and value > 0):
                 raise FleetError(f"{name} must be a finite number > 0, got {value}")
@@ -98,6 +87,16 @@ class ExploreScenario:
     def from_file(cls, path: str | Path) -> ExploreScenario:
         """Load from a TOML file of field names (missing keys keep their defaults)."""
         return load_config(cls, path)
+
+    @property
+    def vehicle_spec(self) -> SimVehicleSpec:
+        """Speed, radius and laser of every vehicle of the scenario."""
+        return SimVehicleSpec(
+            speed_mps=self.speed_mps,
+            robot_radius_m=self.robot_radius_m,
+            laser_range_m=self.laser_range_m,
+            laser_resolution_deg=self.laser_resolution_deg,
+        )
 
     @property
     def agent_ids(self) -> list[str]:
@@ -175,10 +174,7 @@ def run_in_process(
     truth = load_world(scenario.world)
     starts = resolve_starts(scenario, truth)
     endpoint = endpoint or free_loopback_endpoint()
-    laser = LaserConfig(
-        range_m=scenario.laser_range_m,
-        angular_resolution_rad=math.radians(scenario.laser_resolution_deg),
-    )
+    spec = scenario.vehicle_spec
     errors: list[BaseException] = []
     stop = stop if stop is not None else threading.Event()
 
@@ -191,23 +187,11 @@ def run_in_process(
                 sense_step_m=scenario.sense_step_m,
                 epoch=1,
             )
-            vehicle = SimVehicle(
-                x_m=start[0],
-                y_m=start[1],
-                speed_mps=scenario.speed_mps,
-                step_m=truth.geometry.resolution_m,
-            )
             bus_config = BusConfig(
                 mode="client", connect=(endpoint,), shared_memory=False, lease_s=AGENT_LEASE_S
             )
             with Bus(bus_config) as bus:
-                ExplorerAgent(
-                    bus,
-                    config,
-                    vehicle=vehicle,
-                    sensor=SimLaser(truth, laser),
-                    planner=GridPathPlanner(scenario.robot_radius_m),
-                ).run(stop)
+                simulated_explorer(bus, config, truth, start, spec).run(stop)
         except BaseException as exc:  # reported by the caller, never lost in a thread
             errors.append(exc)
             stop.set()
