@@ -14,6 +14,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from cli import agent as agent_cli
 from cli import coordinator as coordinator_cli
 from cli import router as router_cli
 from cli.sim import build_parser
@@ -52,8 +53,9 @@ def _undocumented(parser: argparse.ArgumentParser) -> list[str]:
         _sub_parser(build_parser(), "explore"),
         coordinator_cli.build_parser(),
         router_cli.build_parser(),
+        agent_cli.build_parser(),
     ],
-    ids=["tandem-sim explore", "tandem-coordinator", "tandem-router"],
+    ids=["tandem-sim explore", "tandem-coordinator", "tandem-router", "tandem-agent"],
 )
 def test_every_flag_has_help_and_shows_its_default(parser: argparse.ArgumentParser) -> None:
     """Each flag has a help line, and the help shows the defaults."""
@@ -248,3 +250,37 @@ def test_old_config_spelling_still_reaches_zenoh(tmp_path: Path) -> None:
     assert args.zenoh_config == str(zenoh_file)
     args = router_cli.build_parser().parse_args(["-c", str(zenoh_file)])
     assert args.zenoh_config == str(zenoh_file)
+
+
+@pytest.mark.parametrize("world", world_names())
+def test_launcher_starts_parse_in_every_world(world: str) -> None:
+    """The agent command line a launcher builds parses for every world's seeded starts,
+    negative coordinates included (they once read as options)."""
+    from sims.fleet import ExploreScenario, agent_argv, resolve_starts
+    from sims.worlds import load_world
+
+    scenario = ExploreScenario(world=world, ugvs=3, seed=1)
+    for agent_id, start in zip(
+        scenario.agent_ids, resolve_starts(scenario, load_world(world)), strict=True
+    ):
+        argv = agent_argv(scenario, agent_id, start, "tcp/127.0.0.1:7447")
+        args = agent_cli.build_parser().parse_args(argv[3:])
+        assert args.start == pytest.approx(start)
+
+
+def test_process_fleet_with_negative_starts_runs(tmp_path: Path) -> None:
+    """room_with_corner seed 1 (starts at negative x) runs as separate processes."""
+    from sims.fleet import ExploreScenario, resolve_starts, run_processes
+    from sims.worlds import load_world
+
+    scenario = ExploreScenario(world="room_with_corner", ugvs=2, seed=1, max_iterations=3)
+    assert any(x < 0 for x, _ in resolve_starts(scenario, load_world(scenario.world)))
+    result = run_processes(scenario, timeout_s=120)
+    assert result.iterations == 3 and sorted(result.agents) == ["ugv1", "ugv2"]
+
+
+def test_agent_start_off_the_floor_is_a_user_error(capsys: pytest.CaptureFixture[str]) -> None:
+    """tandem-agent --start on a wall exits 2 with tandem-agent: error: and no traceback."""
+    assert agent_cli.main(["--id", "ugv1", "--world", "corridor", "--start=-500,0"]) == 2
+    err = capsys.readouterr().err
+    assert "tandem-agent: error: --start -500.0,0.0 is not on a free cell" in err
