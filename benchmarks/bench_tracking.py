@@ -12,7 +12,6 @@ import csv
 import statistics
 import sys
 import time
-from pathlib import Path
 
 import numpy as np
 
@@ -21,8 +20,9 @@ from coordinator.tracking.milp import build_cvxpy, solve_highs
 from coordinator.tracking.readers import load_problem
 from coordinator.tracking.registry import SOLVERS
 from coordinator.tracking.solver import SolverOptions
+from experiments.data import SATA_DATA
 
-SATA = Path(__file__).resolve().parents[1] / "tests" / "data" / "sata"
+SATA = SATA_DATA
 
 
 def bench_optimal(reps: int) -> None:
@@ -80,7 +80,7 @@ def main(argv: list[str] | None = None) -> int:
     args = ap.parse_args(argv)
     bench_optimal(args.reps)
     if not (SATA / "t50_results.csv").is_file():
-        print("shared SATA data not found; skipping the coverage table")
+        print("SATA data not found; skipping the coverage table")
         return 0
     bench_local(1 if args.all else 5)
     return 0

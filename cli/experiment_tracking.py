@@ -13,6 +13,7 @@ from pathlib import Path
 
 from cli.common import USER_ERRORS, HelpFormatter, check_out_dir, fail
 from cli.track_solve import add_local_arguments
+from experiments.data import SATA_DATA
 from experiments.errors import ExperimentError
 from experiments.plots.tracking import plot_cover, plot_h_sweep
 from experiments.tables import as_dicts, write_rows
@@ -32,7 +33,7 @@ __all__ = ["register", "run"]
 
 PROG = "tandem-sim experiment tracking"
 #: The authors' benchmark and results, as copied into this repository.
-DEFAULT_DATA = Path(__file__).resolve().parents[1] / "tests" / "data" / "sata"
+DEFAULT_DATA = SATA_DATA
 ERRORS: tuple[type[Exception], ...] = (*USER_ERRORS, SimError, ExperimentError)
 
 

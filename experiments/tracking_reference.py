@@ -1,6 +1,6 @@
 """The authors' reported results that the Fig. 3.4 experiment is compared with.
 
-``t50_results.csv`` beside the authors' ``t50`` benchmark (tests/data/sata/SOURCES.md)
+``t50_results.csv`` beside the authors' ``t50`` benchmark (experiments/data/sata/SOURCES.md)
 reports, per instance, the targets covered by their CPLEX optimum of Eq. 3.1-3.2
 (``optimal_covered``) and by their local algorithm with h = 2 (``local_covered``), and the
 CPLEX solve time on their machine (``cplex_time_s``). They become :class:`CoverRow` rows of

@@ -11,6 +11,7 @@ import pytest
 
 from cli.experiment_tracking import register, run
 from coordinator.tracking.registry import SOLVERS
+from experiments.data import SATA_DATA
 from experiments.errors import ExperimentError
 from experiments.tracking import ExperimentConfig, run_cover, run_h_sweep, summarise
 from experiments.tracking_reference import authors_reported
@@ -35,7 +36,7 @@ def test_summary_is_min_mean_max_over_instances() -> None:
         assert float(s["covered_min"]) <= float(s["covered_mean"]) <= float(s["covered_max"])
 
 
-def test_optimum_matches_the_authors_cplex_results(test_data: Path) -> None:
+def test_optimum_matches_the_authors_cplex_results() -> None:
     """On the authors' files our optimum equals their CPLEX optimum instance by instance."""
     cfg = ExperimentConfig(
         source="authors",
@@ -43,7 +44,7 @@ def test_optimum_matches_the_authors_cplex_results(test_data: Path) -> None:
         degrees=(2, 4),
         instances=3,
         algorithms=("optimal",),
-        data_dir=test_data / "sata",
+        data_dir=SATA_DATA,
     )
     ours = {(r.degree, r.robots, r.instance): r.covered for r in run_cover(cfg)}
     theirs = {
@@ -54,10 +55,10 @@ def test_optimum_matches_the_authors_cplex_results(test_data: Path) -> None:
     assert ours == theirs and len(ours) == 12
 
 
-def test_authors_rows_are_nan_where_the_authors_report_nothing(test_data: Path) -> None:
+def test_authors_rows_are_nan_where_the_authors_report_nothing() -> None:
     """Reported rows carry the authors' numbers, and NaN (never 0) for what they do not give."""
     cfg = ExperimentConfig(
-        source="authors", robots=(4,), degrees=(2,), instances=2, data_dir=test_data / "sata"
+        source="authors", robots=(4,), degrees=(2,), instances=2, data_dir=SATA_DATA
     )
     rows = authors_reported(cfg)
     assert [(r.instance, r.algorithm) for r in rows] == [

@@ -8,13 +8,12 @@ import numpy as np
 
 from coordinator.tracking.generator import random_instance
 from coordinator.tracking.model import TrackingProblem
-
-SATA = Path(__file__).resolve().parents[2] / "data" / "sata"
+from experiments.data import SATA_DATA
 
 
 def sata_dir() -> Path:
-    """The authors' benchmark folder (in the repository, see tests/data/sata/SOURCES.md)."""
-    return SATA
+    """The authors' benchmark folder, shipped with the package (experiments/data/sata)."""
+    return SATA_DATA
 
 
 def instance_path(targets: str, degree: str, robots: str, k: str) -> Path:

@@ -1,0 +1,14 @@
+"""Data the experiments need, shipped inside the package so an installed tandem runs them.
+
+``sata/``: the SATA multi-target tracking benchmark and the authors' results (its SOURCES.md
+says where they come from).
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+__all__ = ["SATA_DATA"]
+
+#: The authors' benchmark folder (holding ``t50/`` and ``t50_results.csv``).
+SATA_DATA = Path(__file__).resolve().parent / "sata"
