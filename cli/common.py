@@ -33,6 +33,7 @@ __all__ = [
     "HelpFormatter",
     "ListWorlds",
     "StopSignal",
+    "add_quick",
     "add_version",
     "check_out_dir",
     "configure_logging",
@@ -197,6 +198,35 @@ class ConfigFile(argparse.Action):
             namespace.zenoh_config = str(path)
             return
         setattr(namespace, self.dest, path)
+
+
+def add_quick(parser: argparse.ArgumentParser, quick: dict[str, object]) -> None:
+    """``--quick``: small settings for a first look; flags given explicitly still win.
+
+    ``quick`` maps destinations to their quick values; they replace the defaults of flags
+    that the command line does not give.
+    """
+
+    class Quick(argparse.Action):
+        def __init__(self, option_strings: Sequence[str], dest: str, **kwargs: Any) -> None:
+            super().__init__(option_strings, dest, nargs=0, default=False, **kwargs)
+
+        def __call__(
+            self,
+            parser: argparse.ArgumentParser,
+            namespace: argparse.Namespace,
+            values: object,
+            option_string: str | None = None,
+        ) -> None:
+            setattr(namespace, self.dest, True)
+            for dest, value in quick.items():
+                if getattr(namespace, dest) == parser.get_default(dest):
+                    setattr(namespace, dest, value)
+
+    sizes = ", ".join(f"{d.replace('_', '-')} {v}" for d, v in quick.items())
+    parser.add_argument(
+        "--quick", action=Quick, help=f"a small run in seconds ({sizes}); explicit flags win"
+    )
 
 
 def is_map_path(name_or_yaml: str) -> bool:

@@ -11,7 +11,7 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-from cli.common import USER_ERRORS, HelpFormatter, check_out_dir, fail
+from cli.common import USER_ERRORS, HelpFormatter, add_quick, check_out_dir, fail
 from cli.track_solve import add_local_arguments
 from experiments.data import SATA_DATA
 from experiments.errors import ExperimentError
@@ -75,6 +75,16 @@ def register(subparsers: argparse._SubParsersAction[argparse.ArgumentParser]) ->
         help="targets,degree,robots of the generated instances of the h sweep",
     )
     p.add_argument("--seed", type=int, default=d.seed, help="seeds the generator and random")
+    add_quick(
+        p,
+        {
+            "robots": (4, 8),
+            "degrees": (2,),
+            "instances": 2,
+            "h_values": (1, 2),
+            "h_setting": (50, 4, 8),
+        },
+    )
     p.add_argument(
         "--out", type=Path, default=Path("out/experiment-tracking"), help="folder for the results"
     )

@@ -284,3 +284,13 @@ def test_agent_start_off_the_floor_is_a_user_error(capsys: pytest.CaptureFixture
     assert agent_cli.main(["--id", "ugv1", "--world", "corridor", "--start=-500,0"]) == 2
     err = capsys.readouterr().err
     assert "tandem-agent: error: --start -500.0,0.0 is not on a free cell" in err
+
+
+def test_quick_sets_small_sizes_and_explicit_flags_win() -> None:
+    """experiment tracking --quick shrinks the sweep; a flag given explicitly keeps its value."""
+    experiment = _sub_parser(build_parser(), "experiment-tracking")
+    quick = experiment.parse_args(["--quick"])
+    assert quick.robots == (4, 8) and quick.instances == 2
+    assert experiment.parse_args(["--robots", "12", "--quick"]).robots == (12,)
+    assert experiment.parse_args(["--quick", "--robots", "12"]).robots == (12,)
+    assert experiment.parse_args([]).robots == (4, 8, 12, 16, 20)
