@@ -14,6 +14,7 @@ from typing import Any
 from coordinator.errors import CoordinatorError
 from coordinator.services.inspection import InspectionRun
 from coordinator.watchman import (
+    SOLVERS,
     DepotMode,
     InspectionProblem,
     WatchmanPlan,
@@ -21,7 +22,7 @@ from coordinator.watchman import (
     make_solver,
     plan_inspection,
 )
-from coordinator.watchman.plan import SOLVER_KINDS
+from experiments.plots.watchman import plot_inspection
 from gridmap.errors import GridMapError
 from sims.errors import SimError
 from sims.inspection import InspectionScenario, execute_plan
@@ -33,7 +34,9 @@ def register(subparsers: argparse._SubParsersAction[argparse.ArgumentParser]) ->
     p.add_argument("file", type=Path, help="inspection problem file (.yaml/.json)")
     p.add_argument("--robots", type=int, default=2)
     p.add_argument("--depots", choices=[m.value for m in DepotMode], default="interchangeable")
-    p.add_argument("--solver", choices=list(SOLVER_KINDS), default="heuristic")
+    p.add_argument(
+        "--solver", choices=list(SOLVERS), default="heuristic", help="GTSP solver (registry name)"
+    )
     p.add_argument("--time-limit", type=float, default=10.0, help="solver time limit, s")
     p.add_argument("--speed-mps", type=float, default=1.0)
     p.add_argument("--kind", choices=["ugv", "mav"], default="mav")
@@ -74,38 +77,6 @@ def summarise(problem: InspectionProblem, plan: WatchmanPlan, run: InspectionRun
     }
 
 
-def _plot(problem: InspectionProblem, plan: WatchmanPlan, run: InspectionRun, path: Path) -> None:
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    fig, ax = plt.subplots(figsize=(7, 6))
-    env = problem.environment
-    polygon = getattr(env, "polygon", None)
-    if polygon is not None:
-        ax.plot(*polygon.exterior.xy, color="k", lw=1)
-        for hole in polygon.interiors:
-            ax.fill(*hole.xy, color="0.3")
-    tx = [t[0] for t in problem.targets]
-    ty = [t[1] for t in problem.targets]
-    seen = run.seen
-    colours = ["tab:green" if i in seen else "tab:red" for i in range(len(tx))]
-    ax.scatter(tx, ty, marker="*", s=80, c=colours, label="targets (red: unseen)", zorder=3)
-    for agent, outcome in run.robots.items():
-        if outcome.path_xy.size:
-            ax.plot(outcome.path_xy[:, 0], outcome.path_xy[:, 1], lw=1.5, label=agent)
-    for tour in plan.tours:
-        vx = [problem.viewpoints[v].x_m for v in tour]
-        vy = [problem.viewpoints[v].y_m for v in tour]
-        ax.scatter(vx, vy, marker="o", s=25, c="k", zorder=4)
-    ax.set_aspect("equal")
-    ax.set_title(f"planned {plan.total_length:.2f} m, {len(seen)}/{len(tx)} targets seen")
-    ax.legend(fontsize=8, loc="best")
-    fig.savefig(path, dpi=110, bbox_inches="tight")
-    plt.close(fig)
-
-
 def run(args: argparse.Namespace) -> int:
     """Plan, execute, write the outputs; exit 0 when every target was seen."""
     try:
@@ -130,7 +101,7 @@ def run(args: argparse.Namespace) -> int:
     try:
         args.out.mkdir(parents=True, exist_ok=True)
         (args.out / "inspect.json").write_text(json.dumps(summary, indent=2) + "\n")
-        _plot(problem, plan, result, args.out / "inspect.png")
+        plot_inspection(problem, plan, result, args.out / "inspect.png")
     except OSError as exc:
         print(f"tandem-sim inspect: cannot write to {args.out}: {exc}")
         return 2

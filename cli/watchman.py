@@ -16,6 +16,7 @@ from typing import Any
 
 from coordinator.errors import CoordinatorError
 from coordinator.watchman import (
+    SOLVERS,
     DepotMode,
     check_solution,
     load_problem,
@@ -23,7 +24,6 @@ from coordinator.watchman import (
     plan_inspection,
     read_gtsplib,
 )
-from coordinator.watchman.plan import SOLVER_KINDS
 
 log = logging.getLogger(__name__)
 
@@ -41,7 +41,9 @@ def register(subparsers: argparse._SubParsersAction[argparse.ArgumentParser]) ->
         default=DepotMode.SAME.value,
         help="depot scenario (thesis §2.4); 'own' = each robot returns to its start",
     )
-    p.add_argument("--solver", choices=list(SOLVER_KINDS), default="exact")
+    p.add_argument(
+        "--solver", choices=list(SOLVERS), default="exact", help="GTSP solver (registry name)"
+    )
     p.add_argument("--time-limit", type=float, default=60.0, help="solver time limit, s")
     p.add_argument("--json", type=Path, required=True, help="output JSON file")
     p.set_defaults(func=run)

@@ -8,24 +8,28 @@ Typical use::
     plan.tours   # viewpoint ids per robot
     plan.paths   # (x, y) polylines per robot, depot to depot, around obstacles
 
-Pieces: ``reduce_to_gtsp`` (visibility graph, metric completion, clusters), the GTSP
-solvers behind the ``GtspSolver`` protocol (``MilpSolver`` exact, ``RoutingSolver``
-heuristic, ``brute_force_gtsp`` oracle), the Noon–Bean reduction to an ATSP
-(``build_atsp``/``decode_tour``) and the GTSPLIB reader (``read_gtsplib``).
+Pieces: ``reduce_to_gtsp`` (visibility graph, metric completion, clusters), the solver
+family behind the ``GtspSolver`` protocol (module ``solver``), one module per solver
+(``exact``: ``ExactSolver`` over ``MilpSolver`` and ``SymmetricGtspSolver``; ``routing``:
+``RoutingSolver``; ``noon_bean_solver``: ``NoonBeanSolver``; ``brute``:
+``BruteForceSolver``) and their registry ``SOLVERS`` (name -> factory, read by
+``make_solver``), the Noon–Bean reduction to an ATSP (``build_atsp``/``decode_tour``) and the
+GTSPLIB reader (``read_gtsplib``).
 """
 
-from coordinator.watchman.brute import brute_force_gtsp, held_karp_atsp
+from coordinator.watchman.brute import BruteForceSolver, brute_force_gtsp, held_karp_atsp
 from coordinator.watchman.environment import (
     Environment,
     GridEnvironment,
     PolygonEnvironment,
     grid_viewpoints,
 )
+from coordinator.watchman.exact import ExactSolver
 from coordinator.watchman.generate import random_problem
 from coordinator.watchman.gtsp import (
+    DepotCosts,
     GtspInstance,
     GtspSolution,
-    GtspSolver,
     Pairing,
     check_solution,
     route_cost,
@@ -35,16 +39,24 @@ from coordinator.watchman.gtsplib import GtspLibInstance, read_gtsplib
 from coordinator.watchman.metric import WatchmanGtsp, reduce_to_gtsp
 from coordinator.watchman.milp import MilpSolver
 from coordinator.watchman.noon_bean import AtspReduction, build_atsp, decode_tour
-from coordinator.watchman.plan import WatchmanPlan, make_solver, plan_inspection
+from coordinator.watchman.noon_bean_solver import ATSP_SCALE, NoonBeanSolver
+from coordinator.watchman.plan import WatchmanPlan, plan_inspection
 from coordinator.watchman.problem import Camera, DepotMode, InspectionProblem, Viewpoint
 from coordinator.watchman.problem_file import load_problem, parse_problem
+from coordinator.watchman.registry import SOLVERS, make_solver
 from coordinator.watchman.routing import RoutingSolver
+from coordinator.watchman.solver import GtspSolver, SolverFactory
 
 __all__ = [
+    "ATSP_SCALE",
+    "SOLVERS",
     "AtspReduction",
+    "BruteForceSolver",
     "Camera",
+    "DepotCosts",
     "DepotMode",
     "Environment",
+    "ExactSolver",
     "GridEnvironment",
     "GtspInstance",
     "GtspLibInstance",
@@ -53,9 +65,11 @@ __all__ = [
     "GtspSolver",
     "InspectionProblem",
     "MilpSolver",
+    "NoonBeanSolver",
     "Pairing",
     "PolygonEnvironment",
     "RoutingSolver",
+    "SolverFactory",
     "Viewpoint",
     "WatchmanGtsp",
     "WatchmanPlan",

@@ -3,7 +3,8 @@
 These are the independent checks of the optimisers: :func:`brute_force_gtsp` enumerates
 every covering vertex subset, every order and every split among the robots (and every
 matching of finish depots for free pairing); :func:`held_karp_atsp` solves an asymmetric
-TSP exactly by dynamic programming over subsets.
+TSP exactly by dynamic programming over subsets. :class:`BruteForceSolver` is the GTSP
+oracle as a member of the solver family (registry name ``"brute-force"``).
 """
 
 from __future__ import annotations
@@ -11,6 +12,7 @@ from __future__ import annotations
 import itertools
 import math
 import time
+from dataclasses import dataclass
 
 import numpy as np
 from numpy.typing import NDArray
@@ -75,7 +77,22 @@ def brute_force_gtsp(instance: GtspInstance) -> GtspSolution:
         proven_optimal=True,
         solve_time_s=time.perf_counter() - t0,
         solver="brute-force",
+        nodes=n,
     )
+
+
+@dataclass(frozen=True, slots=True, kw_only=True)
+class BruteForceSolver:
+    """The enumeration oracle behind the solver Protocol (at most 7 vertices)."""
+
+    def solve(self, instance: GtspInstance) -> GtspSolution:
+        """The proven optimum by enumeration; :class:`WatchmanError` above 7 vertices."""
+        return brute_force_gtsp(instance)
+
+
+def brute_force_solver(time_limit_s: float, size_hint: int) -> BruteForceSolver:
+    """The registry's ``"brute-force"`` (enumeration needs no time limit or size hint)."""
+    return BruteForceSolver()
 
 
 def held_karp_atsp(cost: NDArray[np.int64]) -> tuple[int, list[int]]:

@@ -17,7 +17,6 @@ import itertools
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass, field
-from typing import Protocol
 
 import numpy as np
 from numpy.typing import NDArray
@@ -42,6 +41,41 @@ def _check_matrix(name: str, a: FloatArray, shape: tuple[int, int]) -> None:
 
 
 @dataclass(frozen=True, slots=True, kw_only=True)
+class DepotCosts:
+    """Costs to and from the robots' depots, validated together (thesis §2.4 step 5).
+
+    Attributes:
+        start: ``m x n`` cost from start depot ``r`` to vertex ``v``.
+        finish: ``n x m`` cost from vertex ``v`` to finish depot ``q``.
+        direct: ``m x m`` cost of an empty route from start ``r`` to finish ``q``.
+    """
+
+    start: FloatArray
+    finish: FloatArray
+    direct: FloatArray
+
+    def __post_init__(self) -> None:
+        if self.start.ndim != 2 or self.start.shape[0] < 1:
+            raise WatchmanError(
+                f"start must be an m x n matrix with m >= 1 robots, got shape {self.start.shape}"
+            )
+        m, n = self.start.shape
+        _check_matrix("start", self.start, (m, n))
+        _check_matrix("finish", self.finish, (n, m))
+        _check_matrix("direct", self.direct, (m, m))
+
+    @property
+    def m(self) -> int:
+        """Number of robots (start depots)."""
+        return int(self.start.shape[0])
+
+    @property
+    def n(self) -> int:
+        """Number of vertices the costs reach."""
+        return int(self.start.shape[1])
+
+
+@dataclass(frozen=True, slots=True, kw_only=True)
 class GtspInstance:
     """A (multi-robot) GTSP.
 
@@ -49,19 +83,15 @@ class GtspInstance:
         distance: ``n x n`` travel cost between vertices (may be asymmetric).
         clusters: vertex sets; each must be visited at least once (exactly once if
             ``exactly_one``).
-        start_cost: ``m x n`` cost from start depot ``r`` to a vertex, or ``None`` for a
-            closed single tour without depots (GTSPLIB).
-        finish_cost: ``n x m`` cost from a vertex to finish depot ``q``.
-        direct_cost: ``m x m`` cost of an empty route from start ``r`` to finish ``q``.
+        depots: the robots' depot costs, or ``None`` for a closed single tour without
+            depots (GTSPLIB).
         pairing: whether robot ``r`` must end at finish ``r`` or at any unused finish.
         exactly_one: visit exactly one vertex per cluster (GTSPLIB; clusters disjoint).
     """
 
     distance: FloatArray
     clusters: tuple[tuple[int, ...], ...]
-    start_cost: FloatArray | None = None
-    finish_cost: FloatArray | None = None
-    direct_cost: FloatArray | None = None
+    depots: DepotCosts | None = None
     pairing: Pairing = Pairing.FREE
     exactly_one: bool = False
 
@@ -81,20 +111,10 @@ class GtspInstance:
             flat = [v for c in self.clusters for v in c]
             if len(flat) != len(set(flat)):
                 raise WatchmanError("exactly_one needs disjoint clusters")
-        parts = (self.start_cost, self.finish_cost, self.direct_cost)
-        if all(p is None for p in parts):
-            return
-        if any(p is None for p in parts):
-            raise WatchmanError("give start_cost, finish_cost and direct_cost together")
-        assert self.start_cost is not None  # narrowed by the check above
-        assert self.finish_cost is not None
-        assert self.direct_cost is not None
-        m = self.start_cost.shape[0]
-        if m < 1:
-            raise WatchmanError("need at least one robot")
-        _check_matrix("start_cost", self.start_cost, (m, n))
-        _check_matrix("finish_cost", self.finish_cost, (n, m))
-        _check_matrix("direct_cost", self.direct_cost, (m, m))
+        if self.depots is not None and self.depots.n != n:
+            raise WatchmanError(
+                f"the depot costs reach {self.depots.n} vertices, the distance matrix has {n}"
+            )
 
     @property
     def n(self) -> int:
@@ -104,12 +124,12 @@ class GtspInstance:
     @property
     def closed(self) -> bool:
         """Whether this is a single closed tour without depots."""
-        return self.start_cost is None
+        return self.depots is None
 
     @property
     def m(self) -> int:
         """Number of robots (1 for a closed tour)."""
-        return 1 if self.start_cost is None else int(self.start_cost.shape[0])
+        return 1 if self.depots is None else self.depots.m
 
 
 @dataclass(frozen=True, slots=True, kw_only=True)
@@ -126,6 +146,8 @@ class GtspSolution:
         rounding_error_bound: worst-case effect of integer scaling on the optimality of
             ``cost`` (0 when the solver works on the real costs).
         solver: name of the solver that produced the routes.
+        nodes: size of the problem the solver searched: the GTSP's vertices, or the ATSP's
+            nodes after a reduction (0: not reported).
     """
 
     routes: tuple[tuple[int, ...], ...]
@@ -136,6 +158,7 @@ class GtspSolution:
     solve_time_s: float = 0.0
     rounding_error_bound: float = 0.0
     solver: str = field(default="")
+    nodes: int = 0
 
     def __post_init__(self) -> None:
         if not math.isfinite(self.cost) or self.cost < 0:
@@ -149,33 +172,22 @@ class GtspSolution:
         return max(0.0, (self.cost - self.lower_bound) / self.cost)
 
 
-class GtspSolver(Protocol):
-    """A strategy that solves a :class:`GtspInstance`."""
-
-    def solve(self, instance: GtspInstance) -> GtspSolution:
-        """Return routes that cover every cluster."""
-        ...
-
-
 def route_cost(
     instance: GtspInstance, routes: Sequence[Sequence[int]], finishes: Sequence[int]
 ) -> float:
     """Total length of ``routes`` (robot ``r`` from start ``r`` to ``finishes[r]``)."""
-    d = instance.distance
-    if instance.closed:
+    d, depots = instance.distance, instance.depots
+    if depots is None:
         (tour,) = routes
         return float(sum(d[tour[k], tour[(k + 1) % len(tour)]] for k in range(len(tour))))
-    assert instance.start_cost is not None  # not closed
-    assert instance.finish_cost is not None
-    assert instance.direct_cost is not None
     total = 0.0
     for r, (route, q) in enumerate(zip(routes, finishes, strict=True)):
         if not route:
-            total += float(instance.direct_cost[r, q])
+            total += float(depots.direct[r, q])
             continue
-        total += float(instance.start_cost[r, route[0]])
+        total += float(depots.start[r, route[0]])
         total += float(sum(d[a, b] for a, b in itertools.pairwise(route)))
-        total += float(instance.finish_cost[route[-1], q])
+        total += float(depots.finish[route[-1], q])
     return total
 
 

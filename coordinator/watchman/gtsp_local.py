@@ -30,11 +30,11 @@ from coordinator.errors import WatchmanError
 from coordinator.watchman.gtsp import (
     GtspInstance,
     GtspSolution,
-    GtspSolver,
     check_solution,
     route_cost,
 )
 from coordinator.watchman.gtsp_sym import symmetric_applicable
+from coordinator.watchman.solver import GtspSolver
 
 IntArray = NDArray[np.int64]
 FloatArray = NDArray[np.float64]
@@ -104,6 +104,7 @@ class GtspLocalSearch:
             solve_time_s=time.perf_counter() - t0,
             rounding_error_bound=0.0,
             solver=f"{start.solver}+local",
+            nodes=instance.n,
         )
 
 

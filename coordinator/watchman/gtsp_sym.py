@@ -36,11 +36,11 @@ from coordinator.errors import WatchmanError
 from coordinator.watchman.gtsp import (
     GtspInstance,
     GtspSolution,
-    GtspSolver,
     check_solution,
     route_cost,
     single_vertex_tour,
 )
+from coordinator.watchman.solver import GtspSolver
 from coordinator.watchman.sym_model import SymModel
 
 
@@ -87,9 +87,9 @@ class SymmetricGtspSolver:
         deadline = t0 + self.time_limit_s
         single = single_vertex_tour(instance)
         if single is not None:
-            return _result(single, single.cost, True, t0)
+            return _result(instance, single, single.cost, True, t0)
         if len(instance.clusters) == 2:
-            return _result(_two_clusters(instance), math.nan, True, t0)
+            return _result(instance, _two_clusters(instance), math.nan, True, t0)
         best: GtspSolution | None = None
         if self.warm_start is not None:
             seed = self.warm_start.solve(instance)
@@ -99,16 +99,16 @@ class SymmetricGtspSolver:
         root_end = time.perf_counter() + self.root_fraction * (deadline - time.perf_counter())
         lower = model.root(root_end)
         if best is not None and lower >= best.cost - model.slack(best.cost):
-            return _result(best, best.cost, True, t0)
+            return _result(instance, best, best.cost, True, t0)
         if best is not None and not model.lp_ok:
-            return _result(best, lower, False, t0)  # no LP optimum: no bound, no fixing
+            return _result(instance, best, lower, False, t0)  # no LP optimum: no bound, no fixing
         model.prepare_mip(math.inf if best is None else best.cost - model.slack(best.cost))
         while (left := deadline - time.perf_counter()) > 0:
             cutoff = None if best is None else best.cost - model.slack(best.cost)
             out = model.mip(left, self.mip_rel_gap, cutoff)
             if out.infeasible:  # no tour below the cutoff
                 if best is not None:
-                    return _result(best, best.cost, True, t0)
+                    return _result(instance, best, best.cost, True, t0)
                 raise WatchmanError("the GTSP has no tour: check the clusters")
             if out.tour is not None:
                 cost = route_cost(instance, [out.tour], ())
@@ -118,7 +118,7 @@ class SymmetricGtspSolver:
             ceiling = math.inf if best is None else best.cost
             lower = max(lower, min(out.bound, ceiling))
             if best is not None and out.tour is not None and out.finished:
-                return _result(best, lower, True, t0)
+                return _result(instance, best, lower, True, t0)
             if not out.finished or out.cuts == 0:
                 break
         if best is None:
@@ -127,7 +127,7 @@ class SymmetricGtspSolver:
                 "a warm-start solver"
             )
         proven = best.cost - lower <= model.slack(best.cost)
-        return _result(best, lower, proven, t0)
+        return _result(instance, best, lower, proven, t0)
 
 
 def _two_clusters(inst: GtspInstance) -> GtspSolution:
@@ -137,7 +137,9 @@ def _two_clusters(inst: GtspInstance) -> GtspSolution:
     return GtspSolution(routes=((u, v),), finishes=(), cost=float(d[u, v] + d[v, u]))
 
 
-def _result(best: GtspSolution, lower: float, proven: bool, t0: float) -> GtspSolution:
+def _result(
+    instance: GtspInstance, best: GtspSolution, lower: float, proven: bool, t0: float
+) -> GtspSolution:
     lb = best.cost if proven or math.isnan(lower) else min(lower, best.cost)
     return GtspSolution(
         routes=best.routes,
@@ -147,4 +149,5 @@ def _result(best: GtspSolution, lower: float, proven: bool, t0: float) -> GtspSo
         proven_optimal=proven,
         solve_time_s=time.perf_counter() - t0,
         solver="milp-sym",
+        nodes=instance.n,
     )

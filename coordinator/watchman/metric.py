@@ -19,7 +19,7 @@ from scipy.sparse.csgraph import csgraph_from_dense, shortest_path
 
 from coordinator.errors import WatchmanError
 from coordinator.watchman.environment import XY
-from coordinator.watchman.gtsp import GtspInstance, Pairing
+from coordinator.watchman.gtsp import DepotCosts, GtspInstance, Pairing
 from coordinator.watchman.problem import DepotMode, InspectionProblem
 
 
@@ -120,9 +120,11 @@ def reduce_to_gtsp(problem: InspectionProblem, robots: int, mode: DepotMode) -> 
     instance = GtspInstance(
         distance=d[np.ix_(idx, idx)].copy(),
         clusters=clusters,
-        start_cost=d[np.ix_(np.asarray(start_nodes), idx)].copy(),
-        finish_cost=d[np.ix_(idx, np.asarray(finish_nodes))].copy(),
-        direct_cost=d[np.ix_(np.asarray(start_nodes), np.asarray(finish_nodes))].copy(),
+        depots=DepotCosts(
+            start=d[np.ix_(np.asarray(start_nodes), idx)].copy(),
+            finish=d[np.ix_(idx, np.asarray(finish_nodes))].copy(),
+            direct=d[np.ix_(np.asarray(start_nodes), np.asarray(finish_nodes))].copy(),
+        ),
         pairing=pairing,
     )
     return WatchmanGtsp(

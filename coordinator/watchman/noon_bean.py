@@ -107,13 +107,11 @@ def build_atsp(
         alpha = _thesis_alpha(instance, d, scale)
         inter = inter + alpha * different
     start = finish = direct = np.zeros((0, 0), dtype=np.int64)
-    if m:
-        assert instance.start_cost is not None  # depot mode
-        assert instance.finish_cost is not None
-        assert instance.direct_cost is not None
-        start = np.rint(instance.start_cost[:, cv] * scale).astype(np.int64) + alpha
-        finish = np.rint(instance.finish_cost[cv, :] * scale).astype(np.int64)
-        direct = np.rint(instance.direct_cost * scale).astype(np.int64)
+    depots = instance.depots
+    if depots is not None:
+        start = np.rint(depots.start[:, cv] * scale).astype(np.int64) + alpha
+        finish = np.rint(depots.finish[cv, :] * scale).astype(np.int64)
+        direct = np.rint(depots.direct * scale).astype(np.int64)
     # β exceeds the (α-augmented) cost of one feasible solution, hence of the optimum.
     upper = _arbitrary_tour_cost(instance, d, scale) + alpha * (len(instance.clusters) + 1)
     beta = int(upper) + 1
@@ -150,24 +148,21 @@ def _thesis_alpha(instance: GtspInstance, d: IntArray, scale: float) -> int:
     """§2.4 step 5: ``α = 2·cost(MST of G^cr) + 2m·max cost in E^i`` (scaled)."""
     sym = np.maximum(d, d.T).astype(np.float64)
     mst = float(minimum_spanning_tree(sym).sum())
-    if instance.closed:
+    if instance.depots is None:
         return round(2 * mst) + 1
-    assert instance.finish_cost is not None  # depot mode
-    return round(2 * mst + 2 * instance.m * float(instance.finish_cost.max()) * scale) + 1
+    return round(2 * mst + 2 * instance.m * float(instance.depots.finish.max()) * scale) + 1
 
 
 def _arbitrary_tour_cost(instance: GtspInstance, d: IntArray, scale: float) -> int:
     """Scaled cost of robot 0 visiting the first vertex of every cluster in order."""
     seq = shortcut([c[0] for c in instance.clusters])
     total = int(sum(d[a, b] for a, b in itertools.pairwise(seq)))
-    if instance.closed:
+    depots = instance.depots
+    if depots is None:
         return total + int(d[seq[-1], seq[0]])
-    assert instance.start_cost is not None  # depot mode
-    assert instance.finish_cost is not None
-    assert instance.direct_cost is not None
-    total += round(instance.start_cost[0, seq[0]] * scale)
-    total += round(instance.finish_cost[seq[-1], 0] * scale)
-    total += sum(round(instance.direct_cost[r, r] * scale) for r in range(1, instance.m))
+    total += round(depots.start[0, seq[0]] * scale)
+    total += round(depots.finish[seq[-1], 0] * scale)
+    total += sum(round(depots.direct[r, r] * scale) for r in range(1, instance.m))
     return int(total + len(seq) + instance.m)  # + rounding slack
 
 

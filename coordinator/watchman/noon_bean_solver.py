@@ -1,10 +1,11 @@
 """Solving a watchman GTSP the thesis's way: Noon–Bean to an ATSP, solve, map back.
 
 Thesis §2.4 reduces the multi-robot GTSP to an asymmetric TSP and solves that with
-Concorde. Here the ATSP (``build_atsp``) is handed to the OR-Tools routing search as a
+Concorde. Here the ATSP (``build_atsp``) is handed to another solver of the family as a
 TSP (a closed GTSP whose clusters are single nodes) and the tour is decoded back to robot
-routes (``decode_tour``). It is a heuristic: OR-Tools proves nothing, and the β penalty
-dominates the ATSP objective, so no useful bound on the watchman length comes with it.
+routes (``decode_tour``). With the default ATSP solver, OR-Tools, it is a heuristic that
+proves nothing; with the exact MILP (the experiments' ``noon-bean+milp``) a proven ATSP
+optimum is a proven watchman optimum up to the rounding of the integer costs.
 """
 
 from __future__ import annotations
@@ -19,14 +20,15 @@ from coordinator.errors import WatchmanError
 from coordinator.watchman.gtsp import (
     GtspInstance,
     GtspSolution,
-    GtspSolver,
     check_solution,
     route_cost,
 )
 from coordinator.watchman.noon_bean import AtspReduction, build_atsp, decode_tour
 from coordinator.watchman.routing import RoutingSolver
+from coordinator.watchman.solver import GtspSolver, SolverFactory
 
-#: ATSP cost units per unit of length (integer scaling; the error bound is reported).
+#: ATSP cost units per unit of length: 0.1 mm per metre, so a 60-node tour is within 6 mm
+#: of its real length (``AtspReduction.rounding_error_bound``).
 ATSP_SCALE = 1e4
 
 
@@ -72,12 +74,30 @@ def solve_through_atsp(
     return AtspRun(routes=routes, finishes=finishes, reduction=red, atsp=sol)
 
 
+def routing_tsp(time_limit_s: float, size_hint: int) -> RoutingSolver:
+    """OR-Tools on the ATSP with all of its time on the search (the default ATSP solver).
+
+    No time goes to an LP bound: ``β`` dominates the ATSP objective, so the bound says
+    little about the watchman length (see :meth:`AtspRun.length_lower_bound`).
+    """
+    return RoutingSolver(time_limit_s=time_limit_s, bound_fraction=0.0)
+
+
 @dataclass(frozen=True, slots=True, kw_only=True)
 class NoonBeanSolver:
-    """GTSP -> Noon–Bean ATSP -> OR-Tools -> routes (a :class:`GtspSolver`)."""
+    """GTSP -> Noon–Bean ATSP -> an ATSP solver -> routes (a :class:`GtspSolver`).
+
+    Attributes:
+        time_limit_s: time limit handed to the ATSP solver.
+        scale: ATSP cost units per unit of length.
+        atsp: builds the solver of the ATSP (a closed GTSP of singleton clusters) from the
+            time limit and the ATSP's number of nodes; OR-Tools by default, any registry
+            factory otherwise (``SOLVERS["exact"]`` proves the ATSP optimum).
+    """
 
     time_limit_s: float = 10.0
     scale: float = ATSP_SCALE
+    atsp: SolverFactory = routing_tsp
 
     def __post_init__(self) -> None:
         if not (0 < self.time_limit_s < float("inf")):
@@ -86,15 +106,32 @@ class NoonBeanSolver:
             raise WatchmanError(f"scale must be > 0, got {self.scale}")
 
     def solve(self, instance: GtspInstance) -> GtspSolution:
-        """Reduce, solve the ATSP, decode, check."""
+        """Reduce, solve the ATSP, decode, check.
+
+        ``proven_optimal`` is the ATSP solver's proof: a proven ATSP optimum decodes to a
+        GTSP optimum within ``rounding_error_bound`` (module docstring of ``noon_bean``).
+        """
         t0 = time.perf_counter()
-        tsp = RoutingSolver(time_limit_s=self.time_limit_s, bound_fraction=0.0)
-        run = solve_through_atsp(instance, lambda _size: tsp, scale=self.scale)
+        run = solve_through_atsp(
+            instance, lambda size: self.atsp(self.time_limit_s, size), scale=self.scale
+        )
         return GtspSolution(
             routes=run.routes,
             finishes=run.finishes,
             cost=route_cost(instance, run.routes, run.finishes),
+            lower_bound=run.length_lower_bound(),
+            proven_optimal=run.atsp.proven_optimal,
             solve_time_s=time.perf_counter() - t0,
             rounding_error_bound=run.reduction.rounding_error_bound,
-            solver="noon-bean+routing",
+            solver=f"noon-bean+{run.atsp.solver}",
+            nodes=run.reduction.cost.shape[0],
         )
+
+
+def noon_bean(atsp: SolverFactory) -> SolverFactory:
+    """A factory of Noon–Bean solvers whose ATSP is solved by ``atsp``'s solvers."""
+
+    def factory(time_limit_s: float, size_hint: int) -> NoonBeanSolver:
+        return NoonBeanSolver(time_limit_s=time_limit_s, atsp=atsp)
+
+    return factory

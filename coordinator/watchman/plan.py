@@ -5,18 +5,12 @@ from __future__ import annotations
 import itertools
 from dataclasses import dataclass
 
-import numpy as np
-
 from coordinator.errors import WatchmanError
 from coordinator.watchman.environment import XY
-from coordinator.watchman.gtsp import GtspInstance, GtspSolution, GtspSolver, check_solution
-from coordinator.watchman.gtsp_local import GtspLocalSearch
-from coordinator.watchman.gtsp_sym import SymmetricGtspSolver, symmetric_applicable
+from coordinator.watchman.gtsp import check_solution
 from coordinator.watchman.metric import reduce_to_gtsp
-from coordinator.watchman.milp import MilpSolver
-from coordinator.watchman.noon_bean_solver import NoonBeanSolver
 from coordinator.watchman.problem import DepotMode, InspectionProblem
-from coordinator.watchman.routing import RoutingSolver
+from coordinator.watchman.solver import GtspSolver
 
 
 @dataclass(frozen=True, slots=True, kw_only=True)
@@ -49,59 +43,6 @@ class WatchmanPlan:
     solve_time_s: float
     rounding_error_bound: float
     solver: str
-
-
-@dataclass(frozen=True, slots=True, kw_only=True)
-class ExactSolver:
-    """The exact solver: the symmetric fast path where it applies, else the general MILP.
-
-    Attributes:
-        general: solver for every instance (depots, robots, overlaps, asymmetric costs).
-        symmetric: solver for symmetric closed tours with exactly one vertex per cluster.
-    """
-
-    general: GtspSolver
-    symmetric: GtspSolver
-
-    def solve(self, instance: GtspInstance) -> GtspSolution:
-        """Solve with the solver that fits ``instance``."""
-        if symmetric_applicable(instance):
-            return self.symmetric.solve(instance)
-        return self.general.solve(instance)
-
-
-SOLVER_KINDS = ("exact", "heuristic", "noon-bean")
-
-
-def make_solver(kind: str, time_limit_s: float, size_hint: int = 50) -> GtspSolver:
-    """``"exact"``: HiGHS MILP seeded by the routing heuristic; ``"heuristic"``: OR-Tools;
-    ``"noon-bean"``: the thesis's route, Noon–Bean ATSP solved by OR-Tools.
-
-    The exact solver takes the undirected fast path (``SymmetricGtspSolver``) on symmetric
-    single-tour instances with disjoint clusters (GTSPLIB) and the general MILP otherwise.
-
-    ``size_hint`` (number of GTSP vertices, roughly) sets the seed search time of the exact
-    solver: OR-Tools for 0.02 s per vertex (at most a tenth of the limit), then, on
-    symmetric single-tour instances, the GTSP local search (``GtspLocalSearch``) for up to
-    0.01 s per vertex (at most a fifth of the limit; it stops earlier once it stalls).
-    """
-    if kind == "exact":
-        seed_s = min(time_limit_s / 10, max(0.1, 0.02 * size_hint))
-        local_s = min(time_limit_s / 5, max(0.1, 0.01 * size_hint))
-        seed = GtspLocalSearch(
-            seed=RoutingSolver(time_limit_s=seed_s, bound_fraction=0.0),
-            time_limit_s=local_s,
-            rng=np.random.default_rng(0),
-        )
-        return ExactSolver(
-            general=MilpSolver(time_limit_s=time_limit_s, warm_start=seed),
-            symmetric=SymmetricGtspSolver(time_limit_s=time_limit_s, warm_start=seed),
-        )
-    if kind == "heuristic":
-        return RoutingSolver(time_limit_s=time_limit_s)
-    if kind == "noon-bean":
-        return NoonBeanSolver(time_limit_s=time_limit_s)
-    raise WatchmanError(f"solver must be one of {SOLVER_KINDS}, got {kind!r}")
 
 
 def plan_inspection(

@@ -81,7 +81,7 @@ class RoutingSolver:
         t0 = time.perf_counter()
         single = single_vertex_tour(instance)
         if single is not None:
-            return _finish(single, 0.0, t0)
+            return _finish(instance, single, 0.0, t0)
         runs = [(model, first) for first in _FIRST for model in _MODELS]
         if instance.closed:
             runs = [(model, first) for model, first in runs if model == "copies"]
@@ -112,7 +112,12 @@ class RoutingSolver:
             lower_bound=min(bound, best.cost),
             rounding_error_bound=best.rounding_error_bound,
         )
-        return _finish(best, best.rounding_error_bound, t0)
+        return _finish(instance, best, best.rounding_error_bound, t0)
+
+
+def routing_solver(time_limit_s: float, size_hint: int) -> RoutingSolver:
+    """The registry's ``"heuristic"``: the search runs to ``time_limit_s`` at any size."""
+    return RoutingSolver(time_limit_s=time_limit_s)
 
 
 _PCA = routing_enums_pb2.FirstSolutionStrategy.PATH_CHEAPEST_ARC
@@ -121,7 +126,7 @@ _FIRST = (_PCA, _PCI)
 _MODELS = ("copies", "active")
 
 
-def _finish(sol: GtspSolution, bound: float, t0: float) -> GtspSolution:
+def _finish(inst: GtspInstance, sol: GtspSolution, bound: float, t0: float) -> GtspSolution:
     return GtspSolution(
         routes=sol.routes,
         finishes=sol.finishes,
@@ -131,6 +136,7 @@ def _finish(sol: GtspSolution, bound: float, t0: float) -> GtspSolution:
         solve_time_s=time.perf_counter() - t0,
         rounding_error_bound=bound,
         solver="routing",
+        nodes=inst.n,
     )
 
 
@@ -149,12 +155,10 @@ class _Routing:
             self.copy_cluster = [k for k, c in enumerate(inst.clusters) for _ in c]
         nc = len(self.copy_vertex)
         self.nc = nc
+        depots = inst.depots
         parts = [inst.distance]
-        if not inst.closed:
-            assert inst.start_cost is not None  # depot mode
-            assert inst.finish_cost is not None
-            assert inst.direct_cost is not None
-            parts += [inst.start_cost, inst.finish_cost, inst.direct_cost]
+        if depots is not None:
+            parts += [depots.start, depots.finish, depots.direct]
         top = max(float(np.max(p)) for p in parts)
         self.scale = cfg.resolution / top if top > 0 else 1.0
         self.exact_costs = bool(np.all([np.all(p == np.round(p)) for p in parts]))
@@ -163,7 +167,7 @@ class _Routing:
             self.scale = 1.0  # integer costs (GTSPLIB) are used exactly
         self.free = not inst.closed and inst.pairing is Pairing.FREE and m > 1
         cv = np.asarray(self.copy_vertex)
-        if inst.closed:
+        if depots is None:
             # Vehicles start and end at the vertices of the smallest cluster (see _closed).
             self.home = min(range(len(inst.clusters)), key=lambda k: len(inst.clusters[k]))
             keep = [i for i in range(nc) if self.copy_cluster[i] != self.home]
@@ -175,12 +179,9 @@ class _Routing:
             size = nc + 2 * m + (1 if self.free else 0)
             cost = np.zeros((size, size))
             cost[:nc, :nc] = inst.distance[np.ix_(cv, cv)]
-            assert inst.start_cost is not None
-            assert inst.finish_cost is not None
-            assert inst.direct_cost is not None
-            cost[nc : nc + m, :nc] = inst.start_cost[:, cv]
-            cost[:nc, nc + m : nc + 2 * m] = inst.finish_cost[cv, :]
-            cost[nc : nc + m, nc + m : nc + 2 * m] = inst.direct_cost
+            cost[nc : nc + m, :nc] = depots.start[:, cv]
+            cost[:nc, nc + m : nc + 2 * m] = depots.finish[cv, :]
+            cost[nc : nc + m, nc + m : nc + 2 * m] = depots.direct
         self.cost = np.rint(cost * self.scale).astype(np.int64)
         if self.free:
             # Free pairing: the dummy end is reached only from a finish depot, and a finish
@@ -282,4 +283,4 @@ class _Routing:
         arcs = sum(len(r) + 1 for r in routes)
         # Scale 1 alone does not mean exact: real costs whose maximum equals the resolution.
         bound = 0.0 if self.exact_costs else arcs / self.scale
-        return _finish(GtspSolution(routes=routes, finishes=finishes, cost=cost), bound, t0)
+        return _finish(inst, GtspSolution(routes=routes, finishes=finishes, cost=cost), bound, t0)

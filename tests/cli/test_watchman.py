@@ -9,10 +9,11 @@ from pathlib import Path
 import pytest
 
 from cli import watchman as watchman_cmd
+from coordinator.watchman import SOLVERS
 
 REPO = Path(__file__).resolve().parents[2]
 EXAMPLES = REPO / "examples" / "watchman"
-GTSP = REPO / ".." / "shared" / "data" / "gtsp"
+GTSP = REPO / "tests" / "data" / "gtsp"  # GTSPLIB, with its provenance in SOURCES.md
 FIELDS = {"tours", "total_length", "seen_targets", "proven_optimal", "gap", "solve_time_s"}
 
 
@@ -48,8 +49,6 @@ def test_heuristic_solver_runs(tmp_path: Path) -> None:
 def test_gtsplib_tour_uses_one_based_ids(tmp_path: Path) -> None:
     """For a .gtsp file the one tour holds 1-based vertex ids and the TSPLIB length."""
     path = GTSP / "3burma14.gtsp"
-    if not path.exists():
-        pytest.skip("GTSPLIB data is not available")
     out = tmp_path / "out.json"
     assert _run(["watchman", str(path), "--solver", "exact", "--json", str(out)]) == 0
     data = json.loads(out.read_text())
@@ -84,3 +83,23 @@ def test_gtsplib_with_several_robots_exits_with_code_2(tmp_path: Path) -> None:
     out = tmp_path / "out.json"
     assert _run(["watchman", str(gtsp), "--robots", "3", "--json", str(out)]) == 2
     assert not out.exists()
+
+
+def test_solver_choices_are_the_registry() -> None:
+    """``--solver`` offers exactly the registry's solvers, in the registry's order."""
+    parser = argparse.ArgumentParser()
+    watchman_cmd.register(parser.add_subparsers())
+    sub = next(a for a in parser._actions if isinstance(a, argparse._SubParsersAction))
+    solver = next(a for a in sub.choices["watchman"]._actions if a.dest == "solver")
+    assert list(solver.choices or ()) == list(SOLVERS)
+
+
+def test_brute_force_solver_matches_exact(tmp_path: Path) -> None:
+    """The registry's oracle runs from the command line and agrees with the exact solver."""
+    lengths = []
+    for solver in ("brute-force", "exact"):
+        out = tmp_path / f"{solver}.json"
+        argv = ["watchman", str(EXAMPLES / "tiny.json"), "--robots", "2", "--solver", solver]
+        assert _run([*argv, "--time-limit", "10", "--json", str(out)]) == 0
+        lengths.append(json.loads(out.read_text())["total_length"])
+    assert lengths[0] == pytest.approx(lengths[1], abs=1e-9)

@@ -5,6 +5,7 @@ from __future__ import annotations
 import argparse
 import csv
 import itertools
+import math
 from pathlib import Path
 
 import pytest
@@ -13,6 +14,7 @@ from hypothesis import strategies as st
 
 from cli.experiment_watchman import register, run
 from coordinator.watchman import DepotMode, brute_force_gtsp, reduce_to_gtsp
+from experiments.errors import ExperimentError
 from experiments.watchman import (
     ExperimentConfig,
     MethodRow,
@@ -21,7 +23,7 @@ from experiments.watchman import (
     problem_for_seed,
     table_methods,
 )
-from sims.errors import SimError
+from experiments.watchman_reference import THESIS_COUNTERPART, counterpart_time_s
 
 TOL = 1e-6
 TINY = [
@@ -80,6 +82,23 @@ def test_png_files_are_png(out: Path) -> None:
     """Both plots exist and start with the PNG signature."""
     for name in ("fig2_3.png", "table2_1.png"):
         assert (out / name).read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+
+
+def test_table_summary_gives_thesis_times_nan_where_none(out: Path) -> None:
+    """The Table 2.1 summary carries the thesis's time per method; NaN, never 0, if none."""
+    rows = {r["method"]: r for r in _read(out / "table2_1_summary.csv")}
+    assert float(rows["exact-milp"]["thesis_time_s"]) == 40.0
+    assert float(rows["noon-bean+milp"]["thesis_time_s"]) == 2.7
+    assert math.isnan(float(rows["ortools"]["thesis_time_s"]))
+
+
+def test_every_method_has_a_reference_entry() -> None:
+    """Each Table 2.1 method names its thesis counterpart (or none, with a NaN time)."""
+    for method in table_methods(ExperimentConfig()):
+        assert method.name in THESIS_COUNTERPART
+        time_s = counterpart_time_s(method.name)
+        assert math.isnan(time_s) or time_s > 0
+    assert math.isnan(counterpart_time_s("no-such-method"))
 
 
 def test_exact_is_proven_and_not_longer_than_heuristic(out: Path) -> None:
@@ -178,7 +197,7 @@ def test_grid_shape_factorises(nx: int, ny: int) -> None:
 @pytest.mark.parametrize("count", [7, 8, 11, 13])
 def test_grid_shape_rejects_counts_without_grid(count: int) -> None:
     """A viewpoint count with no nx * ny factorisation (nx, ny >= 3) is refused."""
-    with pytest.raises(SimError, match="viewpoints must be a product"):
+    with pytest.raises(ExperimentError, match="viewpoints must be a product"):
         grid_shape(count)
 
 
@@ -193,12 +212,12 @@ def test_cli_bad_viewpoints_exit_code_2(tmp_path: Path, capsys: pytest.CaptureFi
     [("seeds", 0), ("time_limit_s", float("nan")), ("heuristic_s", 0.0), ("robots", ())],
 )
 def test_config_rejects_bad_values(field: str, value: object) -> None:
-    """Invalid configuration values raise SimError naming the problem."""
-    with pytest.raises(SimError):
+    """Invalid configuration values raise ExperimentError naming the problem."""
+    with pytest.raises(ExperimentError):
         ExperimentConfig(**{field: value})  # type: ignore[arg-type]  # deliberately bad input
 
 
 def test_own_depots_refused_for_multi_robot_table() -> None:
     """The Noon–Bean table cannot bind several robots to their own depots."""
-    with pytest.raises(SimError, match="Noon–Bean"):
+    with pytest.raises(ExperimentError, match="Noon–Bean"):
         ExperimentConfig(depots=DepotMode.OWN, table_robots=2)

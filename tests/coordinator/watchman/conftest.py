@@ -7,7 +7,7 @@ from collections.abc import Callable
 import numpy as np
 import pytest
 
-from coordinator.watchman import GtspInstance, Pairing
+from coordinator.watchman import DepotCosts, GtspInstance, Pairing
 
 Builder = Callable[..., GtspInstance]
 
@@ -64,9 +64,11 @@ def random_instance(
     return GtspInstance(
         distance=d[:n, :n].copy(),
         clusters=clusters,
-        start_cost=d[np.ix_(starts, v)].copy(),
-        finish_cost=d[np.ix_(v, finishes)].copy(),
-        direct_cost=d[np.ix_(starts, finishes)].copy(),
+        depots=DepotCosts(
+            start=d[np.ix_(starts, v)].copy(),
+            finish=d[np.ix_(v, finishes)].copy(),
+            direct=d[np.ix_(starts, finishes)].copy(),
+        ),
         pairing=Pairing.FIXED if layout == "own" else Pairing.FREE,
     )
 

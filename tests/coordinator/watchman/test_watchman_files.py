@@ -22,12 +22,10 @@ from coordinator.watchman.gtsplib import tsplib_distances
 
 REPO = Path(__file__).resolve().parents[3]
 EXAMPLES = REPO / "examples" / "watchman"
-GTSP = REPO / ".." / "shared" / "data" / "gtsp"
+GTSP = REPO / "tests" / "data" / "gtsp"  # GTSPLIB, with its provenance in SOURCES.md
 
 
 def _table() -> dict[str, dict[str, str]]:
-    if not (GTSP / "values.csv").exists():
-        pytest.skip("GTSPLIB data is not available")
     with (GTSP / "values.csv").open() as fh:
         return {row["instance"]: row for row in csv.DictReader(fh)}
 

@@ -10,6 +10,7 @@ import pytest
 
 from coordinator.errors import WatchmanError
 from coordinator.watchman import (
+    DepotCosts,
     GtspInstance,
     Pairing,
     brute_force_gtsp,
@@ -77,9 +78,11 @@ def _far_viewpoint_instance() -> GtspInstance:
     return GtspInstance(
         distance=d[np.ix_(v, v)].copy(),
         clusters=((0, 2), (1, 2)),
-        start_cost=d[np.ix_([0], v)].copy(),
-        finish_cost=d[np.ix_(v, [0])].copy(),
-        direct_cost=np.zeros((1, 1)),
+        depots=DepotCosts(
+            start=d[np.ix_([0], v)].copy(),
+            finish=d[np.ix_(v, [0])].copy(),
+            direct=np.zeros((1, 1)),
+        ),
     )
 
 

@@ -88,9 +88,9 @@ def test_metric_completion_routes_around_obstacle() -> None:
     )
     red = reduce_to_gtsp(problem, 1, DepotMode.SAME)
     via_corner = 2 * math.hypot(1.0, 1.0) + 1.0  # (0.5,2)->(1.5,1)->(2.5,1)->(3.5,2)
-    start = red.instance.start_cost
-    assert start is not None
-    assert start[0, 0] == pytest.approx(via_corner)
+    depots = red.instance.depots
+    assert depots is not None  # every watchman GTSP has depots
+    assert depots.start[0, 0] == pytest.approx(via_corner)
 
 
 def test_viewpoints_that_see_nothing_are_dropped() -> None:

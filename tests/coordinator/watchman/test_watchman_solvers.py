@@ -12,6 +12,7 @@ from hypothesis import strategies as st
 
 from coordinator.errors import WatchmanError
 from coordinator.watchman import (
+    DepotCosts,
     GtspInstance,
     GtspSolution,
     MilpSolver,
@@ -112,3 +113,20 @@ def test_routing_rejects_an_infinite_time_limit() -> None:
     """The heuristic runs until its limit, so an infinite limit is refused clearly."""
     with pytest.raises(WatchmanError, match="finite"):
         RoutingSolver(time_limit_s=math.inf)
+
+
+def test_depot_costs_reject_mismatched_shapes() -> None:
+    """Start, finish and direct costs must agree on m robots and n vertices."""
+    with pytest.raises(WatchmanError, match="finish must have shape"):
+        DepotCosts(start=np.zeros((2, 3)), finish=np.zeros((3, 1)), direct=np.zeros((2, 2)))
+    with pytest.raises(WatchmanError, match="direct must have shape"):
+        DepotCosts(start=np.zeros((2, 3)), finish=np.zeros((3, 2)), direct=np.zeros((1, 1)))
+    with pytest.raises(WatchmanError, match="m >= 1"):
+        DepotCosts(start=np.zeros((0, 3)), finish=np.zeros((3, 0)), direct=np.zeros((0, 0)))
+
+
+def test_instance_rejects_depot_costs_for_other_vertices() -> None:
+    """Depot costs over a different number of vertices than the distance matrix are refused."""
+    depots = DepotCosts(start=np.zeros((1, 3)), finish=np.zeros((3, 1)), direct=np.zeros((1, 1)))
+    with pytest.raises(WatchmanError, match="reach 3 vertices"):
+        GtspInstance(distance=np.zeros((2, 2)), clusters=((0,),), depots=depots)

@@ -23,7 +23,7 @@ from coordinator.watchman.gtsp_sym import SymmetricGtspSolver, symmetric_applica
 from coordinator.watchman.sym_cuts import SymCutSeparator, components, set_violation
 from tests.coordinator.watchman.conftest import partition_instance
 
-GTSP = Path(__file__).resolve().parents[3] / ".." / "shared" / "data" / "gtsp"
+GTSP = Path(__file__).resolve().parents[3] / "tests" / "data" / "gtsp"  # see SOURCES.md
 
 
 @pytest.mark.parametrize("seed", range(8))
@@ -103,8 +103,6 @@ def test_integer_cut_separates_each_subtour() -> None:
 def test_exact_solver_routes_gtsplib_to_fast_path() -> None:
     """make_solver('exact') solves a symmetric GTSPLIB instance with the fast path."""
     path = GTSP / "11eil51.gtsp"
-    if not path.exists():
-        pytest.skip("GTSPLIB data not available")
     with (GTSP / "values.csv").open() as fh:
         opt = {r["instance"]: float(r["value"]) for r in csv.DictReader(fh)}["11eil51"]
     lib = read_gtsplib(path)
