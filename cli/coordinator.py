@@ -12,9 +12,11 @@ from __future__ import annotations
 
 import argparse
 import dataclasses
+import json
 import logging
 import time
 from collections.abc import Sequence
+from pathlib import Path
 
 from cli.common import (
     USER_ERRORS,
@@ -22,6 +24,7 @@ from cli.common import (
     HelpFormatter,
     ListWorlds,
     add_version,
+    check_out_dir,
     configure_logging,
     fail,
     flags_given,
@@ -29,8 +32,14 @@ from cli.common import (
     stop_on_signals,
 )
 from coordinator.allocation import ALLOCATORS, make_allocator
-from coordinator.services.exploration import CoordinatorConfig, ExplorationCoordinator
+from coordinator.services.exploration import (
+    CoordinatorConfig,
+    ExplorationCoordinator,
+    RunResult,
+)
 from coordinator.services.result_io import save_result
+from coordinator.services.summary import build_summary
+from gridmap.occupancy import OccupancyMap
 from protocol.bus import Bus, add_bus_arguments, bus_config_from_args
 
 DESCRIPTION = """\
@@ -97,6 +106,12 @@ def build_parser() -> argparse.ArgumentParser:
         action=ConfigFile,
         help="a CoordinatorConfig TOML file; flags given on the command line override it",
     )
+    parser.add_argument(
+        "--out",
+        type=Path,
+        default=None,
+        help="write summary.json and map.png here (as tandem-sim explore does)",
+    )
     parser.add_argument("--result", default=None, help="write the run result (.npz) here")
     parser.add_argument("--list-worlds", action=ListWorlds)
     add_version(parser)
@@ -121,6 +136,16 @@ def _config(args: argparse.Namespace, argv: Sequence[str]) -> CoordinatorConfig:
     return dataclasses.replace(base, **changes)
 
 
+def _write_outputs(result: RunResult, world: OccupancyMap, args: argparse.Namespace) -> None:
+    """summary.json (coverage against the --world map) and map.png under --out."""
+    from experiments.plots.explore import draw_map
+
+    summary = build_summary(result, world, world=args.world, seed=None, allocator=args.allocator)
+    (args.out / "summary.json").write_text(json.dumps(summary, indent=2) + "\n")
+    draw_map(result, summary, args.out / "map.png")
+    logging.getLogger(PROG).info("wrote %s and %s", args.out / "summary.json", args.out / "map.png")
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     """Run one exploration; exit 0 when it completed, 1 when it stopped early, 2 on errors."""
     import sys
@@ -133,7 +158,10 @@ def main(argv: Sequence[str] | None = None) -> int:
         args.listen = [DEFAULT_LISTEN]
     stop = stop_on_signals()
     try:
-        geometry = load_occupancy(args.world).geometry
+        if args.out is not None:
+            check_out_dir(args.out)
+        world = load_occupancy(args.world)
+        geometry = world.geometry
         config = _config(args, words)
         with Bus(bus_config_from_args(args)) as bus:
             coordinator = ExplorationCoordinator(
@@ -142,6 +170,8 @@ def main(argv: Sequence[str] | None = None) -> int:
             result = coordinator.run(stop)
         if args.result:
             save_result(result, args.result)
+        if args.out is not None:
+            _write_outputs(result, world, args)
         logging.getLogger(PROG).info(
             "run %s after %d iterations",
             "completed" if result.completed else "stopped",

@@ -13,9 +13,9 @@ from dataclasses import dataclass
 from typing import Any
 
 from coordinator.services.exploration import IterationInfo, RunResult
+from coordinator.services.summary import FloorCoverage, build_summary
 from gridmap.occupancy import OccupancyMap
 from sims.fleet import ExploreScenario, resolve_starts, run_in_process, run_processes
-from sims.summary import FloorCoverage, build_summary
 from sims.worlds import load_world
 
 __all__ = ["ExploreRun", "Progress", "explore"]

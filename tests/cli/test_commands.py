@@ -294,3 +294,41 @@ def test_quick_sets_small_sizes_and_explicit_flags_win() -> None:
     assert experiment.parse_args(["--robots", "12", "--quick"]).robots == (12,)
     assert experiment.parse_args(["--quick", "--robots", "12"]).robots == (12,)
     assert experiment.parse_args([]).robots == (4, 8, 12, 16, 20)
+
+
+def test_deployed_coordinator_writes_summary_and_map(tmp_path: Path) -> None:
+    """tandem-coordinator --out DIR writes summary.json and map.png like tandem-sim explore."""
+    from sims.endpoints import free_loopback_endpoint
+
+    world = str(write_two_rooms(tmp_path))
+    endpoint, out = free_loopback_endpoint(), tmp_path / "out"
+    coordinator = subprocess.Popen(
+        [
+            *(sys.executable, "-m", "cli.coordinator", "--world", world, "--expect", "2"),
+            *("--out", str(out), "-l", endpoint),
+        ],
+        env=_env(),
+    )
+    agents = [
+        subprocess.Popen(
+            [
+                *(sys.executable, "-m", "cli.agent", "--id", agent_id, "--world", world),
+                *(f"--start={start}", "-e", endpoint),
+            ],
+            env=_env(),
+        )
+        for agent_id, start in (("ugv1", "1.0,1.5"), ("ugv2", "1.0,2.2"))
+    ]
+    try:
+        assert coordinator.wait(timeout=120) == 0
+        for agent in agents:
+            assert agent.wait(timeout=30) == 0
+    finally:
+        for proc in [coordinator, *agents]:
+            if proc.poll() is None:
+                proc.kill()
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["completed"] is True and summary["seed"] is None
+    assert [a["id"] for a in summary["agents"]] == ["ugv1", "ugv2"]
+    assert summary["coverage"]["floor"] > 0.99
+    assert (out / "map.png").stat().st_size > 0

@@ -1,4 +1,4 @@
-"""The summary of an exploration run: floor coverage against the ground truth, summary.json."""
+"""The summary of an exploration run (summary.json): floor coverage against a known map, timings."""
 
 from __future__ import annotations
 
@@ -52,9 +52,18 @@ def _stats(values: list[float]) -> dict[str, float]:
 
 
 def build_summary(
-    result: RunResult, truth: OccupancyMap, *, world: str, seed: int, allocator: str
+    result: RunResult,
+    truth: OccupancyMap | None,
+    *,
+    world: str,
+    seed: int | None,
+    allocator: str,
 ) -> dict[str, Any]:
-    """The summary.json document (field names are part of the interface)."""
+    """The summary.json document (field names are part of the interface).
+
+    ``truth`` is the map coverage is measured against (the simulator's ground truth, or a
+    deployed coordinator's prior map); without one, ``coverage.floor`` is null.
+    """
     agents = [
         {"id": r.agent_id, "kind": r.kind, "distance_m": round(r.distance_m, 6)}
         for r in result.agents.values()
@@ -67,7 +76,7 @@ def build_summary(
         "iterations": result.iterations,
         "total_distance_m": round(sum(r.distance_m for r in result.agents.values()), 6),
         "agents": agents,
-        "coverage": {"floor": floor_coverage(result, truth)},
+        "coverage": {"floor": None if truth is None else floor_coverage(result, truth)},
         "iteration_time_s": _stats(result.iteration_times_s),
         "allocation_time_s": _stats(result.allocation_times_s),
         "wall_time_s": result.wall_time_s,
