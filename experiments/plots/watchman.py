@@ -61,6 +61,8 @@ def plot_sweeps(rows: Sequence[SweepRow], path: Path) -> Path:
 
 def plot_table(rows: Sequence[MethodRow], path: Path) -> Path:
     """Table 2.1 as bars: our time by method (mean, min/max) and the thesis's times."""
+    from matplotlib.patches import Patch
+
     summary = summarise_table(rows)
     names = [f"{s['method']} ({s['proven']}/{s['trials']} proven)" for s in summary]
     names += [f"thesis: {t.label}" for t in THESIS_TABLE_2_1]
@@ -71,8 +73,6 @@ def plot_table(rows: Sequence[MethodRow], path: Path) -> Path:
     fig, ax = new_figure(9.0, 4.0)
     colours = [_EXACT] * len(summary) + [_THESIS] * len(THESIS_TABLE_2_1)
     ax.barh(names, mean, xerr=[lo + pad, hi + pad], color=colours, capsize=3)
-    ax.barh([], [], color=_EXACT, label="ours: mean, bars min-max")
-    ax.barh([], [], color=_THESIS, label="thesis Table 2.1")
     ax.set_xscale("log")
     ax.set_xlabel("solve time [s], log scale")
     r0 = rows[0]
@@ -81,7 +81,11 @@ def plot_table(rows: Sequence[MethodRow], path: Path) -> Path:
         "thesis at |V| = 20, |X| = 10"
     )
     ax.invert_yaxis()
-    ax.legend(fontsize=8, loc="lower right")
+    keys = [
+        Patch(color=_EXACT, label="ours: mean, bars min-max"),
+        Patch(color=_THESIS, label="thesis Table 2.1"),
+    ]
+    ax.legend(handles=keys, fontsize=8, loc="lower right")
     return save_figure(fig, path, dpi=100)
 
 
@@ -95,11 +99,12 @@ def plot_inspection(
         ax.plot(*polygon.exterior.xy, color="k", lw=1)
         for hole in polygon.interiors:
             ax.fill(*hole.xy, color="0.3")
+    # Targets are black, never a robot's colour: seen ones as stars, missed ones as crosses.
     seen = run.seen
-    tx = [t[0] for t in problem.targets]
-    ty = [t[1] for t in problem.targets]
-    marks = ["tab:green" if i in seen else "tab:red" for i in range(len(tx))]
-    ax.scatter(tx, ty, marker="*", s=80, c=marks, label="targets (red: unseen)", zorder=3)
+    for hit, marker, label in ((True, "*", "target, seen"), (False, "X", "target, unseen")):
+        pts = [t for i, t in enumerate(problem.targets) if (i in seen) is hit]
+        if pts:
+            ax.scatter(*zip(*pts, strict=True), marker=marker, s=80, c="k", label=label, zorder=3)
     for r, (agent, outcome) in enumerate(run.robots.items()):
         colour = agent_colour(r)
         if outcome.path_xy.size:
@@ -112,6 +117,7 @@ def plot_inspection(
     ax.set_aspect("equal")
     ax.set_xlabel("x [m]")
     ax.set_ylabel("y [m]")
-    ax.set_title(f"planned {plan.total_length:.2f} m, {len(seen)}/{len(tx)} targets seen")
+    total = len(problem.targets)
+    ax.set_title(f"planned {plan.total_length:.2f} m, {len(seen)}/{total} targets seen")
     ax.legend(fontsize=8, loc="best")
     return save_figure(fig, path, dpi=110)
