@@ -14,6 +14,11 @@ sender a is in the map" is a fact an owner can wait on. A delta that arrives bef
 predecessor is either *held* until the gap is filled (by the missing delta or by a
 snapshot answered to a resync query) or reported as a *gap* for the owner to repair with a
 snapshot at once; which one is the replica's :data:`GapPolicy`.
+
+What is held is bounded per sender (:data:`MAX_HELD_DELTAS` deltas, :data:`MAX_HELD_CELLS`
+cells): a sender that floods deltas past a gap could otherwise grow the owner's memory
+without bound. Past either cap the sender's held deltas are dropped and the offer says
+``overflow``: the owner asks that sender for a snapshot instead, which carries all of it.
 """
 
 from __future__ import annotations
@@ -33,13 +38,21 @@ from protocol.messages import Layer, MapDelta
 #: ``applied``: joined (with any held successors it released); ``held``: kept until its
 #: predecessors arrive; ``duplicate``: already in the map; ``stale``: from an older epoch
 #: of its sender; ``gap``: not joined, a predecessor is missing or a new epoch began
-#: without a snapshot (only under the ``"resync"`` policy: ask the sender for a snapshot).
-Offer = Literal["applied", "held", "duplicate", "stale", "gap"]
+#: without a snapshot (only under the ``"resync"`` policy: ask the sender for a snapshot);
+#: ``overflow``: holding it would pass a cap, so it and every held delta of its sender were
+#: dropped (only under the ``"hold"`` policy: ask the sender for a snapshot).
+Offer = Literal["applied", "held", "duplicate", "stale", "gap", "overflow"]
 #: ``"hold"`` keeps early deltas until the gap before them is filled (the coordinator, which
 #: resyncs only when a wait runs out); ``"resync"`` drops them and says ``gap`` (an agent,
 #: which fetches the coordinator's snapshot at once and never holds).
 GapPolicy = Literal["hold", "resync"]
 GAP_POLICIES: Final = ("hold", "resync")
+#: Most deltas held for one sender: a gap is normally one or two lost deltas, filled within
+#: an iteration; 64 deltas is minutes of a vehicle's mapping.
+MAX_HELD_DELTAS: Final = 64
+#: Most cells held for one sender: 2**20 cells, 5 MiB (4-byte index + 1-byte value each),
+#: a 50 m square at 0.05 m; its snapshot is never larger than the whole grid.
+MAX_HELD_CELLS: Final = 1 << 20
 
 
 @dataclass(slots=True)
@@ -49,19 +62,54 @@ class _Track:
     epoch: int
     next_seq: int = 0
     held: dict[int, MapDelta] = field(default_factory=dict)
+    held_cells: int = 0
+
+    def keep(self, delta: MapDelta) -> None:
+        self.held[delta.seq] = delta
+        self.held_cells += int(delta.indices.size)
+
+    def take(self, seq: int) -> MapDelta:
+        delta = self.held.pop(seq)
+        self.held_cells -= int(delta.indices.size)
+        return delta
+
+    def forget_through(self, seq: int) -> None:
+        self.held = {s: d for s, d in self.held.items() if s > seq}
+        self.held_cells = sum(int(d.indices.size) for d in self.held.values())
 
 
 class MapReplica:
-    """One layer's grid, joined from per-sender ordered deltas and snapshots."""
+    """One layer's grid, joined from per-sender ordered deltas and snapshots.
+
+    Args:
+        geometry: the grid.
+        layer: the layer deltas must be for.
+        gaps: what to do with a delta past a gap (:data:`GapPolicy`).
+        max_held_deltas: most deltas held per sender (``"hold"`` policy).
+        max_held_cells: most cells held per sender, over its held deltas.
+    """
 
     def __init__(
-        self, geometry: GridGeometry, *, layer: Layer = "floor", gaps: GapPolicy = "hold"
+        self,
+        geometry: GridGeometry,
+        *,
+        layer: Layer = "floor",
+        gaps: GapPolicy = "hold",
+        max_held_deltas: int = MAX_HELD_DELTAS,
+        max_held_cells: int = MAX_HELD_CELLS,
     ) -> None:
         if gaps not in GAP_POLICIES:
             raise GridMapError(f"gaps must be one of {GAP_POLICIES}, got {gaps!r}")
+        if max_held_deltas < 1 or max_held_cells < 1:
+            raise GridMapError(
+                f"max_held_deltas and max_held_cells must be >= 1, got {max_held_deltas}, "
+                f"{max_held_cells}"
+            )
         self.geometry = geometry
         self.layer = layer
         self.gaps = gaps
+        self.max_held_deltas = max_held_deltas
+        self.max_held_cells = max_held_cells
         self._flat: npt.NDArray[np.int8] = np.full(geometry.size, UNKNOWN, dtype=np.int8)
         self._tracks: dict[str, _Track] = {}
 
@@ -78,14 +126,7 @@ class MapReplica:
         Raises:
             MapMismatchError: the delta's layer or grid geometry is not this map's.
         """
-        if delta.layer != self.layer:
-            raise MapMismatchError(
-                f"delta is for layer {delta.layer!r}, this map is {self.layer!r}"
-            )
-        if delta.geometry != self.geometry:
-            raise MapMismatchError(
-                f"delta grid {delta.geometry} does not match the map grid {self.geometry}"
-            )
+        self.check(delta)
         track = self._tracks.get(delta.agent_id)
         if track is not None and delta.epoch < track.epoch:
             return "stale"
@@ -100,7 +141,7 @@ class MapReplica:
                 return "duplicate"
             self._join(delta)
             track.next_seq = delta.seq + 1
-            track.held = {s: d for s, d in track.held.items() if s > delta.seq}
+            track.forget_through(delta.seq)
             self._release(track)
             return "applied"
         if delta.seq < track.next_seq or delta.seq in track.held:
@@ -108,17 +149,46 @@ class MapReplica:
         if delta.seq > track.next_seq:
             if self.gaps == "resync":
                 return "gap"
-            track.held[delta.seq] = delta
+            if (
+                len(track.held) >= self.max_held_deltas
+                or track.held_cells + int(delta.indices.size) > self.max_held_cells
+            ):
+                track.held.clear()
+                track.held_cells = 0
+                return "overflow"
+            track.keep(delta)
             return "held"
         self._join(delta)
         track.next_seq += 1
         self._release(track)
         return "applied"
 
+    def check(self, delta: MapDelta) -> None:
+        """Raise MapMismatchError unless ``delta`` is for this map's layer and grid."""
+        if delta.layer != self.layer:
+            raise MapMismatchError(
+                f"delta is for layer {delta.layer!r}, this map is {self.layer!r}"
+            )
+        if delta.geometry != self.geometry:
+            raise MapMismatchError(
+                f"delta grid {delta.geometry} does not match the map grid {self.geometry}"
+            )
+
     def _release(self, track: _Track) -> None:
         while track.next_seq in track.held:
-            self._join(track.held.pop(track.next_seq))
+            self._join(track.take(track.next_seq))
             track.next_seq += 1
+
+    def held(self, sender: str | None = None) -> tuple[int, int]:
+        """(deltas, cells) held ahead of gaps, for ``sender`` or for every sender."""
+        tracks = self._tracks.values() if sender is None else [self._tracks.get(sender)]
+        live = [t for t in tracks if t is not None]
+        return sum(len(t.held) for t in live), sum(t.held_cells for t in live)
+
+    def epoch_of(self, sender: str) -> int | None:
+        """The newest epoch seen from ``sender`` (None: nothing yet)."""
+        track = self._tracks.get(sender)
+        return None if track is None else track.epoch
 
     def _join(self, delta: MapDelta) -> None:
         idx = delta.indices

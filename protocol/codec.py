@@ -28,7 +28,8 @@ from protocol.errors import (
 from protocol.grid import GridGeometry
 from protocol.messages import MESSAGE_TYPES, Message
 
-SCHEMA_VERSION: Final = 1
+#: 2: AgentStatus gained world_id, zid, last_iteration; CoordStatus epoch; Refusal.
+SCHEMA_VERSION: Final = 2
 #: Largest payload the decoder looks at.
 MAX_PAYLOAD_BYTES: Final = 128 * 1024 * 1024
 

@@ -64,6 +64,10 @@ class Presence:
         """Whether a token of ``ident`` is held."""
         return bool(self._zids.get(ident))
 
+    def sessions(self, ident: str) -> frozenset[str]:
+        """The session ids that hold a token of ``ident`` now."""
+        return frozenset(self._zids.get(ident, ()))
+
     def anyone(self) -> bool:
         """Whether any id is present."""
         return any(self._zids.values())

@@ -17,12 +17,15 @@ from protocol.messages.exploration import OUTCOMES, Assignment, Outcome, Report
 from protocol.messages.fleet import (
     AGENT_KINDS,
     AGENT_STATES,
+    REFUSAL_REASONS,
     RUN_STATES,
     AgentKind,
     AgentState,
     AgentStatus,
     CoordStatus,
     Pose,
+    Refusal,
+    RefusalReason,
     RunState,
 )
 from protocol.messages.inspection import InspectionReport, Route
@@ -40,6 +43,7 @@ __all__ = [
     "MAX_TRACK_RECORDS",
     "MESSAGE_TYPES",
     "OUTCOMES",
+    "REFUSAL_REASONS",
     "RUN_STATES",
     "AgentKind",
     "AgentState",
@@ -52,6 +56,8 @@ __all__ = [
     "Message",
     "Outcome",
     "Pose",
+    "Refusal",
+    "RefusalReason",
     "Report",
     "Route",
     "RunState",
@@ -69,6 +75,7 @@ Message = (
     | CoordStatus
     | TrackRound
     | TrackRecord
+    | Refusal
 )
 MESSAGE_TYPES: Final[tuple[type[Message], ...]] = (
     Pose,
@@ -81,4 +88,5 @@ MESSAGE_TYPES: Final[tuple[type[Message], ...]] = (
     CoordStatus,
     TrackRound,
     TrackRecord,
+    Refusal,
 )

@@ -15,6 +15,12 @@ AgentState = Literal["starting", "ready", "moving", "idle", "passive", "active",
 AGENT_STATES: Final = ("starting", "ready", "moving", "idle", "passive", "active", "done")
 RunState = Literal["waiting", "running", "done"]
 RUN_STATES: Final = ("waiting", "running", "done")
+RefusalReason = Literal["world", "duplicate-id"]
+REFUSAL_REASONS: Final = ("world", "duplicate-id")
+#: Longest world fingerprint carried (a hex digest, e.g. 16 characters of a sha256).
+MAX_WORLD_ID: Final = 64
+#: Longest human-readable detail of a refusal.
+MAX_DETAIL: Final = 1000
 
 
 @dataclass(frozen=True, slots=True, kw_only=True)
@@ -39,9 +45,24 @@ class Pose:
             raise FieldError("frame must be a non-empty frame name such as 'map'")
 
 
+def _check_world_id(world_id: str) -> None:
+    if len(world_id) > MAX_WORLD_ID or not all(c in "0123456789abcdef" for c in world_id):
+        raise FieldError(
+            f"world_id must be at most {MAX_WORLD_ID} lowercase hex digits ('' = unchecked), "
+            f"got {world_id[:80]!r}"
+        )
+
+
 @dataclass(frozen=True, slots=True, kw_only=True)
 class AgentStatus:
-    """An agent's identity and state; ``epoch`` changes every time the process starts."""
+    """An agent's identity and state; ``epoch`` changes every time the process starts.
+
+    The join handshake reads ``world_id`` (the fingerprint of the map the agent simulates or
+    localises in; '' = not checked) and ``zid`` (the bus session that holds the agent's
+    liveliness token; '' = unknown), so a coordinator can refuse an agent on another world
+    or a second live process with the same id. ``last_iteration`` is the last iteration the
+    agent executed (-1: none), which a restarted coordinator continues after.
+    """
 
     agent_id: str
     kind: AgentKind
@@ -52,6 +73,9 @@ class AgentStatus:
     y_m: float
     z_m: float = 0.0
     last_map_seq: int = -1
+    last_iteration: int = -1
+    world_id: str = ""
+    zid: str = ""
 
     def __post_init__(self) -> None:
         check_id(self.agent_id)
@@ -63,20 +87,61 @@ class AgentStatus:
             finite(name, getattr(self, name))
         if self.last_map_seq < -1:
             raise FieldError(f"last_map_seq must be >= -1 (-1: none yet), got {self.last_map_seq}")
+        if self.last_iteration < -1:
+            raise FieldError(
+                f"last_iteration must be >= -1 (-1: none yet), got {self.last_iteration}"
+            )
+        _check_world_id(self.world_id)
+        if self.zid:
+            check_id(self.zid, "zid")
+
+
+@dataclass(frozen=True, slots=True, kw_only=True)
+class Refusal:
+    """The coordinator's answer to an agent process it will not plan for.
+
+    Sent on the agent's ``refusal`` stream; ``epoch`` and ``zid`` (its bus session, '' if
+    unknown) name the process refused, so that of two processes with one id only the
+    refused one acts on it.
+    """
+
+    agent_id: str
+    epoch: int
+    reason: RefusalReason
+    detail: str
+    zid: str = ""
+
+    def __post_init__(self) -> None:
+        check_id(self.agent_id)
+        if self.epoch < 0:
+            raise FieldError(f"epoch must be >= 0, got {self.epoch}")
+        if self.zid:
+            check_id(self.zid, "zid")
+        member("reason", self.reason, REFUSAL_REASONS)
+        if not self.detail or len(self.detail) > MAX_DETAIL:
+            raise FieldError(f"detail must be 1-{MAX_DETAIL} characters, got {len(self.detail)}")
 
 
 @dataclass(frozen=True, slots=True, kw_only=True)
 class CoordStatus:
-    """The coordinator's run state, broadcast every iteration and when the run ends."""
+    """The coordinator's run state, broadcast every iteration and when the run ends.
+
+    The same message answers a query on the status key, so an agent that missed a
+    broadcast (a partition, a router restart) reads the state again; ``epoch`` is the
+    coordinator process's.
+    """
 
     iteration: int
     state: RunState
     stamp_s: float = 0.0
     agents: tuple[str, ...] = ()
+    epoch: int = 0
 
     def __post_init__(self) -> None:
-        if self.iteration < 0:
-            raise FieldError(f"iteration must be >= 0, got {self.iteration}")
+        if self.iteration < 0 or self.epoch < 0:
+            raise FieldError(
+                f"iteration and epoch must be >= 0, got {self.iteration}, {self.epoch}"
+            )
         member("state", self.state, RUN_STATES)
         finite("stamp_s", self.stamp_s)
         for agent in self.agents:

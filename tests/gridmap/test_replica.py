@@ -8,7 +8,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from gridmap.errors import GridMapError, MapMismatchError
-from gridmap.replica import MapReplica, MapWriter
+from gridmap.replica import MAX_HELD_CELLS, MAX_HELD_DELTAS, MapReplica, MapWriter
 from protocol.grid import UNKNOWN, GridGeometry
 from protocol.messages import MapDelta
 
@@ -121,6 +121,52 @@ def test_snapshot_releases_held_deltas_after_it() -> None:
     assert replica.offer(_delta(4, {4: 100})) == "held"
     assert replica.offer(_delta(3, {2: 0}, snapshot=True)) == "applied"
     assert replica.fused_through("coord") == 4 and int(replica.cells.flat[4]) == 100
+
+
+def test_a_flood_past_a_gap_stays_within_the_held_caps() -> None:
+    """Thousands of valid deltas past a gap never hold more than MAX_HELD_DELTAS deltas of
+    one sender: past the cap they are dropped and the offer says "overflow"."""
+    big = GridGeometry(width=100, height=100, resolution_m=0.1)
+    replica = MapReplica(big)
+    cells = np.arange(0, big.size, 7, dtype=np.uint32)  # ~1430 cells a delta
+    outcomes: list[str] = []
+    most = 0
+    for seq in range(1, 5000):  # seq 0 never arrives: every delta is past the gap
+        delta = MapDelta(
+            agent_id="flood",
+            epoch=1,
+            seq=seq,
+            layer="floor",
+            geometry=big,
+            indices=cells,
+            values=np.zeros(cells.size, dtype=np.int8),
+        )
+        outcomes.append(replica.offer(delta))
+        most = max(most, replica.held("flood")[0])
+        assert replica.held("flood")[1] <= MAX_HELD_CELLS
+    assert most == MAX_HELD_DELTAS
+    assert outcomes.count("overflow") == 4999 // (MAX_HELD_DELTAS + 1)
+    assert replica.held() == replica.held("flood")
+    assert replica.fused_through("flood") == -1 and (replica.cells == UNKNOWN).all()
+
+
+def test_the_cell_cap_drops_what_is_held_and_a_snapshot_recovers() -> None:
+    """Held cells are capped too (here at 3); after an overflow the sender's snapshot fills
+    the map and what follows it applies in order."""
+    replica = MapReplica(GEO, max_held_cells=3)
+    replica.offer(_delta(0, {1: 0}))
+    assert replica.offer(_delta(2, {2: 100, 3: 0})) == "held"
+    assert replica.offer(_delta(3, {4: 0, 5: 0})) == "overflow"
+    assert replica.held("coord") == (0, 0)
+    assert replica.offer(_delta(3, {1: 0, 2: 100, 3: 0, 4: 0, 5: 0}, snapshot=True)) == "applied"
+    assert replica.offer(_delta(4, {6: 100})) == "applied"
+    assert replica.fused_through("coord") == 4 and int(replica.cells.flat[6]) == 100
+
+
+def test_caps_must_be_positive() -> None:
+    """A replica that could hold nothing is refused with the numbers it was given."""
+    with pytest.raises(GridMapError, match="max_held_deltas"):
+        MapReplica(GEO, max_held_deltas=0)
 
 
 def test_another_layer_is_a_mismatch() -> None:

@@ -3,6 +3,8 @@
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
+from typing import Any
 
 import msgpack
 import numpy as np
@@ -28,6 +30,7 @@ from protocol.messages import (
     MapDelta,
     Message,
     Pose,
+    Refusal,
     Report,
     Route,
 )
@@ -70,7 +73,8 @@ def test_map_delta_round_trip(cells: set[int], data: st.DataObject) -> None:
 
 
 def test_other_messages_round_trip() -> None:
-    """Status, assignment, report and coordinator status survive encoding."""
+    """Status (with its handshake fields), refusal, assignment, report and coordinator
+    status survive encoding."""
     messages: list[Message] = [
         AgentStatus(agent_id="a", kind="mav", state="ready", epoch=1, stamp_s=0.5, x_m=1, y_m=2),
         Assignment(iteration=4, agent_id="a", has_goal=True, goal_x_m=1.5, map_seq=3),
@@ -86,7 +90,22 @@ def test_other_messages_round_trip() -> None:
             y_m=1,
             path_xy=np.arange(6, dtype=np.float32).reshape(3, 2),
         ),
+        AgentStatus(
+            agent_id="a",
+            kind="ugv",
+            state="moving",
+            epoch=7,
+            stamp_s=3.0,
+            x_m=1,
+            y_m=2,
+            last_map_seq=4,
+            last_iteration=3,
+            world_id="0123456789abcdef",
+            zid="b1f2",
+        ),
+        Refusal(agent_id="a", epoch=7, reason="duplicate-id", detail="id taken", zid="b1f2"),
         CoordStatus(iteration=2, state="done", agents=("a", "b")),
+        CoordStatus(iteration=9, state="running", epoch=12),
         Route(
             plan_id=0,
             agent_id="a",
@@ -98,6 +117,37 @@ def test_other_messages_round_trip() -> None:
     ]
     for message in messages:
         assert codec.decode(codec.encode(message)) == message
+
+
+@pytest.mark.parametrize(
+    ("build", "match"),
+    [
+        (lambda: _status(world_id="ABC"), "world_id"),
+        (lambda: _status(world_id="a" * 65), "world_id"),
+        (lambda: _status(zid="no/slash"), "zid"),
+        (lambda: _status(last_iteration=-2), "last_iteration"),
+        (lambda: Refusal(agent_id="a", epoch=1, reason="world", detail=""), "detail"),
+        (lambda: Refusal(agent_id="a", epoch=1, reason="nope", detail="x"), "reason"),  # type: ignore[arg-type]
+        (lambda: CoordStatus(iteration=0, state="done", epoch=-1), "epoch"),
+    ],
+)
+def test_bad_handshake_fields(build: Callable[[], object], match: str) -> None:
+    """Handshake fields are checked and the error names the field to fix."""
+    with pytest.raises(FieldError, match=match):
+        build()
+
+
+def _status(**fields: Any) -> AgentStatus:
+    base: dict[str, Any] = {
+        "agent_id": "a",
+        "kind": "ugv",
+        "state": "ready",
+        "epoch": 1,
+        "stamp_s": 0.0,
+        "x_m": 0.0,
+        "y_m": 0.0,
+    }
+    return AgentStatus(**(base | fields))
 
 
 def test_encoded_cells_are_packed_bytes() -> None:

@@ -128,6 +128,15 @@ def test_a_foreign_liveliness_key_is_rejected() -> None:
     assert loop.rejected == {"KeyExprError": 1} and not loop.presence.anyone()
 
 
+def test_presence_names_the_sessions_that_hold_an_id() -> None:
+    """Every session holding a token of an id is known, so a second process is seen."""
+    presence = Presence()
+    presence.join("u1", "a")
+    presence.join("u1", "b")
+    presence.leave("u1", "a")
+    assert presence.sessions("u1") == frozenset({"b"}) and presence.sessions("u2") == frozenset()
+
+
 def test_presence_ignores_a_drop_it_never_saw_join() -> None:
     """Leaving with a session that held no token is not a drop."""
     presence = Presence()
