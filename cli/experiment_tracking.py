@@ -47,10 +47,10 @@ def _ints(text: str) -> tuple[int, ...]:
 
 
 def register(subparsers: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
-    """Add the ``experiment-tracking`` sub-command."""
+    """Add ``tracking`` to the ``experiment`` sub-commands."""
     d = ExperimentConfig()
     p = subparsers.add_parser(
-        "experiment-tracking",
+        "tracking",
         help="thesis Fig. 3.4: targets covered by algorithm and setting",
         description="Thesis Fig. 3.4 (targets covered) and the h sweep, as CSV and PNG.",
         formatter_class=HelpFormatter,

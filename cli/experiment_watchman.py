@@ -1,4 +1,4 @@
-"""``tandem-sim experiment-watchman``: thesis Fig. 2.3 and Table 2.1, as CSV + PNG.
+"""``tandem-sim experiment watchman``: thesis Fig. 2.3 and Table 2.1, as CSV + PNG.
 
 Writes under ``--out``: ``fig2_3.csv`` (one row per instance), ``fig2_3_summary.csv``
 (mean/min/max over seeds), ``fig2_3.png`` (the four panels of the thesis figure),
@@ -10,10 +10,10 @@ from __future__ import annotations
 
 import argparse
 import dataclasses
-import sys
 from pathlib import Path
 from typing import Any
 
+from cli.common import HelpFormatter, fail
 from coordinator.errors import CoordinatorError
 from coordinator.watchman import DepotMode
 from experiments.errors import ExperimentError
@@ -50,13 +50,20 @@ def _ints(text: str) -> tuple[int, ...]:
     return values
 
 
+PROG = "tandem-sim experiment watchman"
+
+
 def register(subparsers: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
-    """Add the ``experiment-watchman`` sub-command."""
+    """Add ``watchman`` to the ``experiment`` sub-commands."""
     p = subparsers.add_parser(
-        "experiment-watchman",
+        "watchman",
         help="thesis Fig. 2.3 (cost/time vs robots and targets) and Table 2.1 (time by method)",
+        description="Thesis Fig. 2.3 and Table 2.1 on seeded random instances, as CSV and PNG.",
+        formatter_class=HelpFormatter,
     )
-    p.add_argument("--out", type=Path, default=Path("out/experiment-watchman"))
+    p.add_argument(
+        "--out", type=Path, default=Path("out/experiment-watchman"), help="folder for the results"
+    )
     p.add_argument("--seeds", type=int, default=None, help="instances per setting (default 5)")
     p.add_argument("--robots", type=_ints, default=None, help="Fig. 2.3(a) (default 1,2,3,4)")
     p.add_argument("--targets", type=_ints, default=None, help="Fig. 2.3(b) (default 5,10,15,20)")
@@ -113,11 +120,9 @@ def run(args: argparse.Namespace) -> int:
             write_rows(out / "table2_1_summary.csv", summarise_table(table))
             plot_table(table, out / "table2_1.png")
     except (ExperimentError, CoordinatorError, GridMapError) as exc:
-        print(f"experiment-watchman: {exc}", file=sys.stderr)
-        return 2
+        return fail(PROG, exc)
     except OSError as exc:
-        print(f"experiment-watchman: cannot write under {out}: {exc.strerror}", file=sys.stderr)
-        return 2
+        return fail(PROG, f"cannot write under {out}: {exc.strerror}")
     if sweeps:
         print("\n" + sweep_report(sweeps))
     if table:

@@ -11,6 +11,7 @@ import json
 from pathlib import Path
 from typing import Any
 
+from cli.common import HelpFormatter, fail
 from coordinator.errors import CoordinatorError
 from coordinator.services.inspection import InspectionRun
 from coordinator.watchman import (
@@ -27,24 +28,37 @@ from gridmap.errors import GridMapError
 from sims.errors import SimError
 from sims.inspection import InspectionScenario, execute_plan
 
+PROG = "tandem-sim inspect"
+
 
 def register(subparsers: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
     """Add the ``inspect`` sub-command."""
-    p = subparsers.add_parser("inspect", help="plan watchman tours and fly them in simulation")
+    p = subparsers.add_parser(
+        "inspect",
+        help="plan watchman tours and fly them in simulation",
+        description="Plan watchman tours (thesis ch. 2), send each robot its route over the "
+        "bus, fly or drive them in simulation and compare planned with travelled.",
+        formatter_class=HelpFormatter,
+    )
     p.add_argument("file", type=Path, help="inspection problem file (.yaml/.json)")
-    p.add_argument("--robots", type=int, default=2)
-    p.add_argument("--depots", choices=[m.value for m in DepotMode], default="interchangeable")
+    p.add_argument("--robots", type=int, default=2, help="number of robots")
+    p.add_argument(
+        "--depots",
+        choices=[m.value for m in DepotMode],
+        default="interchangeable",
+        help="where robots start and finish (thesis §2.4 depot scenarios)",
+    )
     p.add_argument(
         "--solver", choices=list(SOLVERS), default="heuristic", help="GTSP solver (registry name)"
     )
     p.add_argument("--time-limit", type=float, default=10.0, help="solver time limit, s")
-    p.add_argument("--speed-mps", type=float, default=1.0)
-    p.add_argument("--kind", choices=["ugv", "mav"], default="mav")
+    p.add_argument("--speed-mps", type=float, default=1.0, help="robot speed in m/s")
+    p.add_argument("--kind", choices=["ugv", "mav"], default="mav", help="what the robots are")
     p.add_argument(
         "--position-noise-m", type=float, default=0.0, help="tracking error (std dev) per pose"
     )
-    p.add_argument("--seed", type=int, default=0)
-    p.add_argument("--out", type=Path, default=Path("out-inspect"))
+    p.add_argument("--seed", type=int, default=0, help="seeds the tracking error")
+    p.add_argument("--out", type=Path, default=Path("out-inspect"), help="folder for the results")
     p.set_defaults(func=run)
 
 
@@ -70,7 +84,7 @@ def summarise(problem: InspectionProblem, plan: WatchmanPlan, run: InspectionRun
         "planned_total_m": round(plan.total_length, 6),
         "travelled_total_m": round(sum(o.travelled_m for o in run.robots.values()), 6),
         "proven_optimal": plan.proven_optimal,
-        "gap": plan.gap,
+        "gap": plan.gap if plan.has_bound else None,
         "solve_time_s": plan.solve_time_s,
         "execution_wall_time_s": run.wall_time_s,
         "rejected_messages": dict(run.rejected),
@@ -94,8 +108,7 @@ def run(args: argparse.Namespace) -> int:
             make_solver(args.solver, args.time_limit, len(problem.viewpoints)),
         )
     except (CoordinatorError, SimError, GridMapError) as exc:
-        print(f"tandem-sim inspect: {exc}")
-        return 2
+        return fail(PROG, exc)
     result = execute_plan(problem, plan, scenario)
     summary = summarise(problem, plan, result)
     try:
@@ -103,8 +116,7 @@ def run(args: argparse.Namespace) -> int:
         (args.out / "inspect.json").write_text(json.dumps(summary, indent=2) + "\n")
         plot_inspection(problem, plan, result, args.out / "inspect.png")
     except OSError as exc:
-        print(f"tandem-sim inspect: cannot write to {args.out}: {exc}")
-        return 2
+        return fail(PROG, f"cannot write to {args.out}: {exc.strerror}")
     print(
         f"planned {summary['planned_total_m']:.2f} m, travelled "
         f"{summary['travelled_total_m']:.2f} m, "

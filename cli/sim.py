@@ -11,6 +11,7 @@ import dataclasses
 import importlib
 import json
 import sys
+import warnings
 from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
@@ -38,15 +39,15 @@ from sims.worlds import DEFAULT_WORLD
 #: User errors of the simulation commands (exit 2, no traceback).
 SIM_ERRORS: tuple[type[Exception], ...] = (*USER_ERRORS, SimError, ExperimentError)
 
+DESCRIPTION = """\
+Simulated fleets, planners and experiments. Run 'tandem-sim COMMAND --help' for a command.
+
+example:
+  tandem-sim explore --world room_with_corner --ugv 3 --out out"""
 #: Modules with a ``register(subparsers)`` that adds their sub-commands.
-COMMAND_MODULES = (
-    "cli.watchman",
-    "cli.track_solve",
-    "cli.inspection",
-    "cli.track",
-    "cli.experiment_tracking",
-    "cli.experiment_watchman",
-)
+COMMAND_MODULES = ("cli.watchman", "cli.track_solve", "cli.inspection", "cli.track")
+#: Modules that add a sub-command of ``tandem-sim experiment``.
+EXPERIMENT_MODULES = ("cli.experiment_tracking", "cli.experiment_watchman")
 
 #: ``explore`` flags and the ExploreScenario fields they set.
 _SCENARIO_FLAGS = {
@@ -213,7 +214,7 @@ def _print_table(summary: dict[str, Any]) -> None:
 def build_parser() -> argparse.ArgumentParser:
     """The full ``tandem-sim`` parser."""
     parser = argparse.ArgumentParser(
-        prog="tandem-sim", description=__doc__, formatter_class=HelpFormatter
+        prog="tandem-sim", description=DESCRIPTION, formatter_class=HelpFormatter
     )
     parser.add_argument("-v", "--verbose", action="store_true", help="log progress (INFO)")
     add_version(parser)
@@ -221,17 +222,32 @@ def build_parser() -> argparse.ArgumentParser:
     _register_explore(subparsers)
     for name in COMMAND_MODULES:
         importlib.import_module(name).register(subparsers)
+    experiment = subparsers.add_parser(
+        "experiment",
+        help="reproduce a paper's figures: tracking (thesis Fig. 3.4), watchman (Fig. 2.3)",
+        description="Sweeps that reproduce the papers' figures and tables, as CSV and PNG.",
+        formatter_class=HelpFormatter,
+    )
+    experiments = experiment.add_subparsers(dest="experiment", required=True, metavar="NAME")
+    for name in EXPERIMENT_MODULES:
+        importlib.import_module(name).register(experiments)
     return parser
 
 
-def _route_experiment(argv: Sequence[str]) -> list[str]:
-    """``experiment NAME ...`` is the sub-command ``experiment-NAME ...``."""
+def _old_spellings(argv: Sequence[str]) -> list[str]:
+    """``experiment-NAME`` (the spelling before this release) is ``experiment NAME``."""
     words = list(argv)
     for i, word in enumerate(words):
         if word.startswith("-"):
             continue
-        if word == "experiment" and i + 1 < len(words) and not words[i + 1].startswith("-"):
-            return [*words[:i], f"experiment-{words[i + 1]}", *words[i + 2 :]]
+        if word.startswith("experiment-"):
+            name = word.removeprefix("experiment-")
+            warnings.warn(
+                f"'{word}' is now 'experiment {name}'; the old spelling goes next release",
+                FutureWarning,
+                stacklevel=2,
+            )
+            return [*words[:i], "experiment", name, *words[i + 1 :]]
         break
     return words
 
@@ -240,7 +256,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     """Entry point of ``tandem-sim``."""
     words = list(sys.argv[1:] if argv is None else argv)
     parser = build_parser()
-    args = parser.parse_args(_route_experiment(words))
+    args = parser.parse_args(_old_spellings(words))
     configure_logging(args.verbose)
     try:
         if args.func is _run_explore:

@@ -51,4 +51,10 @@ def run(args: argparse.Namespace) -> int:
         args.json.write_text(json.dumps(solution.to_dict(), indent=1) + "\n", encoding="utf-8")
     except OSError as exc:
         return fail(PROG, f"cannot write {args.json}: {exc.strerror}")
+    proof = ", proven optimal" if solution.proven_optimal else ""
+    print(
+        f"{solution.covered} targets covered (objective {solution.objective:g}{proof}), "
+        f"{solution.rounds} rounds, {solution.solve_time_s:.3f} s ({args.algorithm}); "
+        f"wrote {args.json}"
+    )
     return 0

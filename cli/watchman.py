@@ -10,10 +10,10 @@ from __future__ import annotations
 
 import argparse
 import json
-import logging
 from pathlib import Path
 from typing import Any
 
+from cli.common import fail
 from coordinator.errors import CoordinatorError
 from coordinator.watchman import (
     SOLVERS,
@@ -25,7 +25,7 @@ from coordinator.watchman import (
     read_gtsplib,
 )
 
-log = logging.getLogger(__name__)
+PROG = "tandem-sim watchman"
 
 
 def register(subparsers: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
@@ -61,9 +61,9 @@ def _solve(args: argparse.Namespace) -> dict[str, Any]:
             "total_length": sol.cost,
             "seen_targets": sets,
             "proven_optimal": sol.proven_optimal,
-            "gap": sol.gap,
+            "gap": sol.gap if sol.has_bound else None,
             "solve_time_s": sol.solve_time_s,
-            "lower_bound": sol.lower_bound,
+            "lower_bound": sol.lower_bound if sol.has_bound else None,
             "rounding_error_bound": sol.rounding_error_bound,
             "solver": sol.solver,
             "instance": lib.name,
@@ -76,9 +76,9 @@ def _solve(args: argparse.Namespace) -> dict[str, Any]:
         "total_length": plan.total_length,
         "seen_targets": list(plan.seen_targets),
         "proven_optimal": plan.proven_optimal,
-        "gap": plan.gap,
+        "gap": plan.gap if plan.has_bound else None,
         "solve_time_s": plan.solve_time_s,
-        "lower_bound": plan.lower_bound,
+        "lower_bound": plan.lower_bound if plan.has_bound else None,
         "rounding_error_bound": plan.rounding_error_bound,
         "solver": plan.solver,
         "depots": args.depots,
@@ -89,22 +89,26 @@ def _solve(args: argparse.Namespace) -> dict[str, Any]:
 def run(args: argparse.Namespace) -> int:
     """Solve and write the JSON; exit code 0 on success, 2 on bad input."""
     if args.robots < 1:
-        log.error("--robots must be >= 1, got %d", args.robots)
-        return 2
+        return fail(PROG, f"--robots must be >= 1, got {args.robots}")
     if not args.time_limit > 0:
-        log.error("--time-limit must be > 0, got %s", args.time_limit)
-        return 2
+        return fail(PROG, f"--time-limit must be > 0, got {args.time_limit}")
     if args.file.suffix.lower() == ".gtsp" and args.robots != 1:
-        log.error("a GTSPLIB instance is a single tour; drop --robots (got %d)", args.robots)
-        return 2
+        return fail(PROG, f"a GTSPLIB instance is a single tour; drop --robots (got {args.robots})")
     try:
         out = _solve(args)
     except CoordinatorError as exc:
-        log.error("%s", exc)
-        return 2
+        return fail(PROG, exc)
     try:
         args.json.write_text(json.dumps(out, indent=2) + "\n")
     except OSError as exc:
-        log.error("cannot write %s: %s", args.json, exc)
-        return 2
+        return fail(PROG, f"cannot write {args.json}: {exc.strerror}")
+    proof = (
+        "proven optimal"
+        if out["proven_optimal"]
+        else ("no bound" if out["gap"] is None else f"gap {100 * out['gap']:.2f}%")
+    )
+    print(
+        f"{len(out['tours'])} tour(s), length {out['total_length']:.3f}, {proof}, "
+        f"{out['solve_time_s']:.2f} s ({out['solver']}); wrote {args.json}"
+    )
     return 0

@@ -72,6 +72,10 @@ def routes_from_plan(problem: InspectionProblem, plan: WatchmanPlan) -> dict[str
     return routes
 
 
+#: Largest simulated tracking error (std dev) accepted, in metres.
+MAX_POSITION_NOISE_M = 0.5
+
+
 @dataclass(frozen=True, slots=True, kw_only=True)
 class InspectionScenario:
     """How the fleet executes a plan."""
@@ -90,6 +94,13 @@ class InspectionScenario:
         if not (math.isfinite(self.position_noise_m) and self.position_noise_m >= 0):
             raise SimError(
                 f"position_noise_m must be a finite number >= 0, got {self.position_noise_m}"
+            )
+        if self.position_noise_m > MAX_POSITION_NOISE_M:
+            # The simulated tracking error is not bounded by walls: a larger one would
+            # drive the robot through them and report targets no camera could see.
+            raise SimError(
+                f"position_noise_m must be <= {MAX_POSITION_NOISE_M} m (a tracking error, "
+                f"not a wander), got {self.position_noise_m}"
             )
         if self.kind not in ("ugv", "mav"):
             raise SimError(f"kind must be 'ugv' or 'mav', got {self.kind!r}")

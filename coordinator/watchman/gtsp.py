@@ -132,6 +132,10 @@ class GtspInstance:
         return 1 if self.depots is None else self.depots.m
 
 
+#: Relative difference below which a lower bound closes the gap (a proof of optimality).
+_CLOSED = 1e-9
+
+
 @dataclass(frozen=True, slots=True, kw_only=True)
 class GtspSolution:
     """Routes and the evidence about their quality.
@@ -163,6 +167,16 @@ class GtspSolution:
     def __post_init__(self) -> None:
         if not math.isfinite(self.cost) or self.cost < 0:
             raise WatchmanError(f"cost must be finite and >= 0, got {self.cost}")
+        if not math.isfinite(self.lower_bound):
+            raise WatchmanError(f"lower_bound must be finite, got {self.lower_bound}")
+        if self.lower_bound > 0 and self.cost - self.lower_bound <= _CLOSED * self.cost:
+            # A bound that meets the cost is a proof, whatever the solver said.
+            object.__setattr__(self, "proven_optimal", True)
+
+    @property
+    def has_bound(self) -> bool:
+        """Whether the solver proved a lower bound (a proof counts; ``lower_bound`` 0 does not)."""
+        return self.proven_optimal or self.lower_bound > 0
 
     @property
     def gap(self) -> float:

@@ -26,7 +26,8 @@ class WatchmanPlan:
         seen_targets: targets seen from the tours (every target, by construction).
         proven_optimal: the solver proved ``total_length`` minimal.
         gap: relative gap to the proven lower bound (0 when proven optimal).
-        lower_bound: proven lower bound on the minimum total length.
+        lower_bound: proven lower bound on the minimum total length (0 when none).
+        has_bound: whether the solver proved a bound at all (else gap and bound mean nothing).
         solve_time_s: solver wall time.
         rounding_error_bound: worst-case effect of integer scaling inside the solver.
         solver: which solver produced the tours.
@@ -43,6 +44,7 @@ class WatchmanPlan:
     solve_time_s: float
     rounding_error_bound: float
     solver: str
+    has_bound: bool = True
 
 
 def plan_inspection(
@@ -78,6 +80,7 @@ def plan_inspection(
         proven_optimal=sol.proven_optimal,
         gap=sol.gap,
         lower_bound=sol.lower_bound,
+        has_bound=sol.has_bound,
         solve_time_s=sol.solve_time_s,
         rounding_error_bound=sol.rounding_error_bound,
         solver=sol.solver,

@@ -288,7 +288,7 @@ def test_agent_start_off_the_floor_is_a_user_error(capsys: pytest.CaptureFixture
 
 def test_quick_sets_small_sizes_and_explicit_flags_win() -> None:
     """experiment tracking --quick shrinks the sweep; a flag given explicitly keeps its value."""
-    experiment = _sub_parser(build_parser(), "experiment-tracking")
+    experiment = _sub_parser(_sub_parser(build_parser(), "experiment"), "tracking")
     quick = experiment.parse_args(["--quick"])
     assert quick.robots == (4, 8) and quick.instances == 2
     assert experiment.parse_args(["--robots", "12", "--quick"]).robots == (12,)
@@ -332,3 +332,74 @@ def test_deployed_coordinator_writes_summary_and_map(tmp_path: Path) -> None:
     assert [a["id"] for a in summary["agents"]] == ["ugv1", "ugv2"]
     assert summary["coverage"]["floor"] > 0.99
     assert (out / "map.png").stat().st_size > 0
+
+
+def _commands(
+    parser: argparse.ArgumentParser, name: str
+) -> list[tuple[str, argparse.ArgumentParser]]:
+    found = [(name, parser)]
+    for action in parser._actions:
+        if isinstance(action, argparse._SubParsersAction):
+            for sub, child in action.choices.items():
+                found += _commands(child, f"{name} {sub}")
+    return found
+
+
+@pytest.mark.parametrize(
+    ("name", "parser"), _commands(build_parser(), "tandem-sim"), ids=str
+)
+def test_every_tandem_sim_command_documents_its_flags(
+    name: str, parser: argparse.ArgumentParser
+) -> None:
+    """Every flag and argument of every tandem-sim command has a help line."""
+    positional = [
+        a.dest
+        for a in parser._actions
+        if not a.option_strings and not a.help and not isinstance(a, argparse._SubParsersAction)
+    ]
+    assert _undocumented(parser) == [] and positional == [], name
+
+
+def test_inspect_refuses_a_noise_that_would_cross_walls(
+    capsys: pytest.CaptureFixture[str],
+) -> None:
+    """inspect --position-noise-m 5 is refused before any work, naming the limit."""
+    problem = REPO / "examples" / "watchman" / "room.yaml"
+    code = sim_main(["inspect", str(problem), "--position-noise-m", "5"])
+    assert code == 2
+    assert "position_noise_m must be <= 0.5 m" in capsys.readouterr().err
+
+
+def test_watchman_prints_a_result_line_and_nulls_a_missing_bound(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    """watchman prints one result line; noon-bean (no bound) writes gap and bound as null."""
+    out = tmp_path / "tours.json"
+    problem = REPO / "examples" / "watchman" / "tiny.json"
+    code = sim_main(["watchman", str(problem), "--solver", "noon-bean", "--json", str(out)])
+    assert code == 0
+    doc = json.loads(out.read_text())
+    assert doc["gap"] is None and doc["lower_bound"] is None
+    line = capsys.readouterr().out.strip().splitlines()[-1]
+    assert "length" in line and str(out) in line
+
+
+def test_a_bound_that_meets_the_cost_is_a_proof() -> None:
+    """A solution whose lower bound equals its cost is proven optimal with gap 0."""
+    from coordinator.watchman.gtsp import GtspSolution
+
+    sol = GtspSolution(routes=((0,),), finishes=(0,), cost=12.5, lower_bound=12.5)
+    assert sol.proven_optimal and sol.gap == 0.0 and sol.has_bound
+    assert not GtspSolution(routes=((0,),), finishes=(0,), cost=12.5).has_bound
+
+
+def test_track_solve_prints_a_result_line(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    """track-solve prints the targets covered and where it wrote the JSON."""
+    from experiments.data import SATA_DATA
+
+    out = tmp_path / "solved.json"
+    instance = SATA_DATA / "t50" / "t50d2" / "4_50_2" / "output_1.txt"
+    assert sim_main(["track-solve", str(instance), "--json", str(out)]) == 0
+    assert "targets covered" in capsys.readouterr().out

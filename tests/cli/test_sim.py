@@ -1,10 +1,10 @@
-"""The tandem-sim command line: every sub-command is there, experiments are routed."""
+"""The tandem-sim command line: every sub-command is there, experiments are nested."""
 
 from __future__ import annotations
 
 import pytest
 
-from cli.sim import _route_experiment, build_parser
+from cli.sim import _old_spellings, build_parser
 
 
 def test_every_sub_command_is_registered() -> None:
@@ -16,8 +16,8 @@ def test_every_sub_command_is_registered() -> None:
         ["track-solve", "f", "--json", "o"],
         ["inspect", "f.yaml"],
         ["track"],
-        ["experiment-tracking"],
-        ["experiment-watchman"],
+        ["experiment", "tracking"],
+        ["experiment", "watchman"],
     ):
         assert callable(parser.parse_args(words).func)
 
@@ -25,11 +25,20 @@ def test_every_sub_command_is_registered() -> None:
 @pytest.mark.parametrize(
     ("argv", "routed"),
     [
-        (["experiment", "tracking", "--out", "d"], ["experiment-tracking", "--out", "d"]),
-        (["-v", "experiment", "watchman"], ["-v", "experiment-watchman"]),
-        (["explore", "--world", "experiment"], ["explore", "--world", "experiment"]),
+        (["experiment-tracking", "--out", "d"], ["experiment", "tracking", "--out", "d"]),
+        (["-v", "experiment-watchman"], ["-v", "experiment", "watchman"]),
     ],
 )
-def test_experiment_routing(argv: list[str], routed: list[str]) -> None:
-    """``experiment NAME`` becomes ``experiment-NAME``; other words are left alone."""
-    assert _route_experiment(argv) == routed
+def test_old_experiment_spelling_still_works(argv: list[str], routed: list[str]) -> None:
+    """``experiment-NAME`` becomes ``experiment NAME``, with a warning."""
+    with pytest.warns(FutureWarning, match="experiment"):
+        assert _old_spellings(argv) == routed
+
+
+def test_other_words_are_left_alone() -> None:
+    """A world named like an experiment is not rewritten."""
+    assert _old_spellings(["explore", "--world", "experiment-x"]) == [
+        "explore",
+        "--world",
+        "experiment-x",
+    ]

@@ -78,7 +78,7 @@ def test_command_writes_nan_for_unreported_authors_values(tmp_path: Path) -> Non
     """In fig34_authors.csv our rows hold measurements and the authors' rows NaN or theirs."""
     parser = argparse.ArgumentParser()
     register(parser.add_subparsers())
-    argv = ["experiment-tracking", "--source", "authors", "--robots", "4", "--degrees", "2"]
+    argv = ["tracking", "--source", "authors", "--robots", "4", "--degrees", "2"]
     argv += ["--instances", "1", "--h-values", "", "--out", str(tmp_path)]
     assert run(parser.parse_args(argv)) == 0
     with open(tmp_path / "fig34_authors.csv", encoding="utf-8") as fh:
@@ -129,7 +129,7 @@ def test_command_writes_csv_and_png(tmp_path: Path) -> None:
     """The generated source and the h sweep write their CSV and PNG files."""
     parser = argparse.ArgumentParser()
     register(parser.add_subparsers())
-    argv = ["experiment-tracking", "--source", "generated", "--robots", "3,4", "--targets", "6"]
+    argv = ["tracking", "--source", "generated", "--robots", "3,4", "--targets", "6"]
     argv += ["--degrees", "2", "--instances", "2", "--h-values", "1,2", "--h-setting", "6,2,3"]
     assert run(parser.parse_args([*argv, "--out", str(tmp_path)])) == 0
     for name in ("fig34_generated.csv", "fig34_generated_summary.csv", "h_sweep.csv"):
@@ -143,6 +143,6 @@ def test_bad_h_setting_is_refused_before_running(tmp_path: Path) -> None:
     """An --h-setting without three values exits with code 2 and writes nothing."""
     parser = argparse.ArgumentParser()
     register(parser.add_subparsers())
-    argv = ["experiment-tracking", "--source", "generated", "--h-setting", "10,2"]
+    argv = ["tracking", "--source", "generated", "--h-setting", "10,2"]
     assert run(parser.parse_args([*argv, "--out", str(tmp_path / "o")])) == 2
     assert not (tmp_path / "o").exists()

@@ -36,7 +36,7 @@ TINY = [
 def _parse(argv: list[str]) -> argparse.Namespace:
     parser = argparse.ArgumentParser()
     register(parser.add_subparsers())
-    return parser.parse_args(["experiment-watchman", *argv])
+    return parser.parse_args(["watchman", *argv])
 
 
 def _read(path: Path) -> list[dict[str, str]]:
