@@ -345,9 +345,7 @@ def _commands(
     return found
 
 
-@pytest.mark.parametrize(
-    ("name", "parser"), _commands(build_parser(), "tandem-sim"), ids=str
-)
+@pytest.mark.parametrize(("name", "parser"), _commands(build_parser(), "tandem-sim"), ids=str)
 def test_every_tandem_sim_command_documents_its_flags(
     name: str, parser: argparse.ArgumentParser
 ) -> None:
