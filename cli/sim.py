@@ -10,6 +10,7 @@ import argparse
 import dataclasses
 import importlib
 import json
+import re
 import sys
 import warnings
 from collections.abc import Sequence
@@ -196,7 +197,7 @@ def _print_table(summary: dict[str, Any]) -> None:
     table.add_column("agent")
     table.add_column("kind")
     table.add_column("distance [m]", justify="right")
-    for agent in summary["agents"]:
+    for agent in sorted(summary["agents"], key=lambda a: _natural(a["id"])):
         table.add_row(agent["id"], agent["kind"], f"{agent['distance_m']:.2f}")
     table.add_section()
     table.add_row("total", "", f"{summary['total_distance_m']:.2f}")
@@ -209,6 +210,11 @@ def _print_table(summary: dict[str, Any]) -> None:
         f"iteration median/p95: {it['median'] * 1e3:.1f}/{it['p95'] * 1e3:.1f} ms  "
         f"wall: {summary['wall_time_s']:.1f} s"
     )
+
+
+def _natural(name: str) -> tuple[tuple[int, str], ...]:
+    """Sort key that orders ugv2 before ugv10."""
+    return tuple((int(p), "") if p.isdigit() else (-1, p) for p in re.split(r"(\d+)", name) if p)
 
 
 def build_parser() -> argparse.ArgumentParser:
