@@ -1,0 +1,169 @@
+"""Distance fields on the coarse graph: from every robot at once, reused for every goal.
+
+One call of scipy's compiled Dijkstra (``scipy.sparse.csgraph.dijkstra``) computes the
+distance from each start cell to every coarse node. A start cell is joined to its own node
+and that node's neighbours by straight segments (a virtual source row appended to the
+graph), and a goal cell is reached the same way from its node and its node's neighbours, so
+a cost measures from the robot's cell to the goal's cell, not from block centre to block
+centre. The measured choice among compiled distance fields (csgraph, scikit-image's
+``graph.MCP``, scikit-fmm) is in ``docs/planning.md``.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+
+import numpy as np
+import numpy.typing as npt
+from scipy.sparse import csr_array
+from scipy.sparse.csgraph import dijkstra
+
+from gridmap.coarse import CoarseGraph
+from gridmap.errors import PlanningError
+
+__all__ = ["DistanceFields"]
+
+_NO_PREDECESSOR = -9999  # scipy.sparse.csgraph's marker for "no predecessor"
+
+
+class DistanceFields:
+    """Shortest coarse-graph distances (metres) from several start cells.
+
+    Attributes:
+        distances: ``(starts, nodes + starts)`` distances; a row of ``inf`` for a start
+            that is None or not passable.
+    """
+
+    def __init__(self, coarse: CoarseGraph, starts: Sequence[tuple[int, int] | None]) -> None:
+        """Run Dijkstra from every start cell ``(ix, iy)`` (None: no start, all ``inf``).
+
+        Raises:
+            PlanningError: a start cell is off the grid.
+        """
+        self.coarse = coarse
+        self.starts = list(starts)
+        n = coarse.nodes
+        self._candidates: list[npt.NDArray[np.int64]] = []
+        rows: list[npt.NDArray[np.int64]] = []
+        weights: list[npt.NDArray[np.float64]] = []
+        for start in self.starts:
+            candidates = np.empty(0, dtype=np.int64)
+            if start is not None:
+                ix, iy = self._check(start)
+                node = int(coarse.node_of(np.array([ix]), np.array([iy]))[0])
+                if node >= 0:
+                    candidates = np.concatenate([[node], coarse.neighbours(node)])
+            self._candidates.append(candidates)
+            rows.append(candidates)
+            weights.append(self._segment_m(candidates, start))
+        self.distances: npt.NDArray[np.float64]
+        self.predecessors: npt.NDArray[np.int32]
+        if not self.starts:
+            self.distances = np.zeros((0, n))
+            self.predecessors = np.zeros((0, n), dtype=np.int32)
+            return
+        graph = _with_sources(coarse.graph, rows, weights)
+        distances, predecessors = dijkstra(
+            graph,
+            directed=True,
+            indices=np.arange(n, n + len(self.starts)),
+            return_predecessors=True,
+        )
+        self.distances = np.asarray(distances, dtype=np.float64).reshape(len(self.starts), -1)
+        self.predecessors = np.asarray(predecessors, dtype=np.int32).reshape(len(self.starts), -1)
+
+    def costs(self, goals: Sequence[tuple[int, int]]) -> npt.NDArray[np.float64]:
+        """``(starts, goals)`` path costs in metres; ``inf`` where a goal is not reachable."""
+        costs, _ = self._best(goals)
+        return costs
+
+    def node_path(self, start: int, goal: tuple[int, int]) -> list[int] | None:
+        """Coarse nodes from start number ``start`` to ``goal``; None when unreachable."""
+        costs, best = self._best([goal])
+        if not np.isfinite(costs[start, 0]):
+            return None
+        node = int(best[start, 0])
+        n = self.coarse.nodes
+        chain: list[int] = []
+        while node < n:  # the virtual source of this start has id n + start
+            chain.append(node)
+            node = int(self.predecessors[start, node])
+            if node == _NO_PREDECESSOR:  # pragma: no cover - finite distance implies a chain
+                raise PlanningError(f"broken predecessor chain to {goal}")
+        return chain[::-1]
+
+    # -- helpers --------------------------------------------------------------------------
+
+    def _best(
+        self, goals: Sequence[tuple[int, int]]
+    ) -> tuple[npt.NDArray[np.float64], npt.NDArray[np.int64]]:
+        """Costs and, per start and goal, the node the goal is reached from (-1: none)."""
+        coarse = self.coarse
+        count = len(goals)
+        costs = np.full((len(self.starts), count), np.inf)
+        best = np.full((len(self.starts), count), -1, dtype=np.int64)
+        if count == 0 or not self.starts:
+            return costs, best
+        cells = np.array([self._check(g) for g in goals], dtype=np.int64)
+        gx, gy = cells[:, 0], cells[:, 1]
+        node = coarse.node_of(gx, gy)
+        ok = node >= 0
+        # Candidates: the goal's node and every neighbour of it (-1 padding).
+        cand = np.full((count, 1 + coarse.target[0].size), -1, dtype=np.int64)
+        cand[ok, 0] = node[ok]
+        cand[ok, 1:] = coarse.target[node[ok]].reshape(int(ok.sum()), cand.shape[1] - 1)
+        present = cand >= 0
+        safe = np.where(present, cand, 0)
+        res = coarse.resolution_m
+        leg = res * np.hypot(
+            coarse.centroid_x[safe] - gx[:, None], coarse.centroid_y[safe] - gy[:, None]
+        )
+        leg[~present] = np.inf
+        for row in range(len(self.starts)):
+            total = self.distances[row][safe] + leg
+            pick = np.argmin(total, axis=1)
+            costs[row] = total[np.arange(count), pick]
+            best[row] = np.where(np.isfinite(costs[row]), safe[np.arange(count), pick], -1)
+            start = self.starts[row]
+            near = np.isin(node, self._candidates[row]) & ok
+            if start is not None and near.any():
+                # A goal next to the start: the straight segment, not a detour via a centroid.
+                direct = res * np.hypot(gx - start[0], gy - start[1])
+                closer = near & (direct < costs[row])
+                costs[row, closer] = direct[closer]
+        return costs, best
+
+    def _segment_m(
+        self, nodes: npt.NDArray[np.int64], start: tuple[int, int] | None
+    ) -> npt.NDArray[np.float64]:
+        if start is None or nodes.size == 0:
+            return np.empty(0)
+        coarse = self.coarse
+        weight = coarse.resolution_m * np.hypot(
+            coarse.centroid_x[nodes] - start[0], coarse.centroid_y[nodes] - start[1]
+        )
+        result: npt.NDArray[np.float64] = np.maximum(weight, 1e-9 * coarse.resolution_m)
+        return result
+
+    def _check(self, cell: tuple[int, int]) -> tuple[int, int]:
+        ix, iy = int(cell[0]), int(cell[1])
+        if not (0 <= ix < self.coarse.width and 0 <= iy < self.coarse.height):
+            raise PlanningError(
+                f"cell {cell} is off the {self.coarse.width} x {self.coarse.height} grid"
+            )
+        return ix, iy
+
+
+def _with_sources(
+    graph: csr_array,
+    rows: list[npt.NDArray[np.int64]],
+    weights: list[npt.NDArray[np.float64]],
+) -> csr_array:
+    """``graph`` with one extra row per start (out-edges only), as a square CSR matrix."""
+    n = graph.shape[0]
+    size = n + len(rows)
+    counts = np.array([r.size for r in rows], dtype=np.int32)
+    indptr = np.concatenate([graph.indptr, graph.indptr[-1] + np.cumsum(counts, dtype=np.int32)])
+    indices = np.concatenate([graph.indices, *(r.astype(np.int32) for r in rows)])
+    data = np.concatenate([graph.data, *weights])
+    return csr_array((data, indices, indptr), shape=(size, size))

@@ -1,0 +1,115 @@
+"""Fine paths from coarse ones: Dijkstra on the fine grid inside a corridor of blocks.
+
+A coarse path (a chain of :class:`~gridmap.coarse.CoarseGraph` nodes) names the blocks a robot
+crosses. The fine path is the shortest path of the fine 8-connected grid (no corner cutting,
+the moves of :class:`gridmap.planning.GridPlanner`) through the passable cells of those blocks
+and of the blocks around them. It uses only passable fine cells, so it is valid on the fine
+map whatever the coarse graph approximated. Such a path always exists, because every coarse
+edge stands for fine moves (see :mod:`gridmap.coarse`).
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+
+import numpy as np
+import numpy.typing as npt
+from scipy.sparse import csr_array
+from scipy.sparse.csgraph import dijkstra
+
+from gridmap.coarse import CoarseGraph
+
+__all__ = ["corridor_path"]
+
+_NO_PREDECESSOR = -9999
+
+
+def corridor_path(
+    passable: npt.NDArray[np.bool_],
+    coarse: CoarseGraph,
+    nodes: Sequence[int],
+    start: tuple[int, int],
+    goal: tuple[int, int],
+    *,
+    grow_blocks: int = 1,
+) -> list[tuple[int, int]] | None:
+    """Shortest fine path ``start`` .. ``goal`` through the blocks of ``nodes`` grown by
+    ``grow_blocks`` blocks on every side; None if the corridor holds none.
+
+    ``start`` and ``goal`` must be passable cells; their blocks are in the corridor too.
+    """
+    height, width = passable.shape
+    k = coarse.k
+    blocks = coarse.block_of(np.asarray(list(nodes), dtype=np.int64))
+    by = np.concatenate([blocks // coarse.bx_count, [start[1] // k, goal[1] // k]])
+    bx = np.concatenate([blocks % coarse.bx_count, [start[0] // k, goal[0] // k]])
+    grow = np.arange(-grow_blocks, grow_blocks + 1)
+    gy = (by[:, None, None] + grow[None, :, None]).repeat(grow.size, axis=2).reshape(-1)
+    gx = (bx[:, None, None] + grow[None, None, :]).repeat(grow.size, axis=1).reshape(-1)
+    inside = (gy >= 0) & (gy < coarse.by_count) & (gx >= 0) & (gx < coarse.bx_count)
+    chosen = np.unique(gy[inside] * coarse.bx_count + gx[inside])
+    oy, ox = np.divmod(np.arange(k * k), k)
+    iy = ((chosen // coarse.bx_count)[:, None] * k + oy[None, :]).reshape(-1)
+    ix = ((chosen % coarse.bx_count)[:, None] * k + ox[None, :]).reshape(-1)
+    on_grid = (iy < height) & (ix < width)
+    iy, ix = iy[on_grid], ix[on_grid]
+    keep = passable[iy, ix]
+    flat = np.sort(iy[keep] * width + ix[keep])
+    graph = _fine_graph(passable, flat, coarse.resolution_m)
+    source = _position(flat, start[1] * width + start[0])
+    target = _position(flat, goal[1] * width + goal[0])
+    if source < 0 or target < 0:
+        return None
+    distances, predecessors = dijkstra(
+        graph, directed=True, indices=source, return_predecessors=True
+    )
+    if not math.isfinite(float(distances[target])):
+        return None
+    chain = [target]
+    while chain[-1] != source:
+        previous = int(predecessors[chain[-1]])
+        if previous == _NO_PREDECESSOR:  # pragma: no cover - finite distance implies a chain
+            return None
+        chain.append(previous)
+    cells = flat[np.array(chain[::-1])]
+    return [(int(c % width), int(c // width)) for c in cells]
+
+
+def _position(flat: npt.NDArray[np.int64], value: int) -> int:
+    """Index of ``value`` in the sorted ``flat``, -1 if absent."""
+    pos = int(np.searchsorted(flat, value))
+    return pos if pos < flat.size and int(flat[pos]) == value else -1
+
+
+def _fine_graph(
+    passable: npt.NDArray[np.bool_], flat: npt.NDArray[np.int64], resolution_m: float
+) -> csr_array:
+    """8-connected graph (no corner cutting) of the cells ``flat`` (sorted flat indices)."""
+    height, width = passable.shape
+    n = flat.size
+    iy, ix = np.divmod(flat, width)
+    sources: list[npt.NDArray[np.int64]] = []
+    targets: list[npt.NDArray[np.int64]] = []
+    weights: list[npt.NDArray[np.float64]] = []
+    diagonal = resolution_m * math.sqrt(2.0)
+    for dx, dy in ((1, 0), (0, 1), (1, 1), (-1, 1)):
+        jx, jy = ix + dx, iy + dy
+        ok = (jx >= 0) & (jx < width) & (jy < height)
+        if dx and dy:
+            # The fine planner's rule: both cells the diagonal brushes must be passable.
+            ok[ok] &= passable[iy[ok], jx[ok]] & passable[jy[ok], ix[ok]]
+        wanted = jy * width + jx
+        pos = np.searchsorted(flat, wanted)
+        pos_ok = pos < n
+        ok &= pos_ok
+        ok[ok] &= flat[pos[ok]] == wanted[ok]
+        src, dst = np.flatnonzero(ok), pos[ok]
+        w = diagonal if dx and dy else resolution_m
+        sources.extend((src, dst))
+        targets.extend((dst, src))
+        weights.extend((np.full(src.size, w), np.full(src.size, w)))
+    return csr_array(
+        (np.concatenate(weights), (np.concatenate(sources), np.concatenate(targets))),
+        shape=(n, n),
+    )
