@@ -4,6 +4,11 @@ A frontier cell is a FREE cell with an UNKNOWN 4-neighbour (Yamauchi, "A Frontie
 Approach for Autonomous Exploration", CIRA 1997, §2; the exploration paper's §III uses the
 same definition). Frontier cells are grouped by 8-connectivity. Each group gets candidate
 goal cells about ``goal_spacing_m`` apart, snapped onto cells the robot can stand on.
+
+:func:`find_frontiers` computes everything from one map. :class:`FrontierTracker` gives the
+same frontiers for a changing map while recomputing only the windows around changed cells:
+the frontier mask and the nearest-passable field are kept between versions, and the frontier
+cells are grouped as a sparse graph of the frontier cells alone.
 """
 
 from __future__ import annotations
@@ -14,11 +19,13 @@ from dataclasses import dataclass
 import numpy as np
 import numpy.typing as npt
 from scipy import ndimage
+from scipy.sparse import coo_array
+from scipy.sparse.csgraph import connected_components
 
 from coordinator.errors import FrontierError
 from protocol.grid import FREE, UNKNOWN, GridGeometry
 
-__all__ = ["Frontier", "find_frontiers", "frontier_mask"]
+__all__ = ["Frontier", "FrontierTracker", "cluster_cells", "find_frontiers", "frontier_mask"]
 
 
 @dataclass(frozen=True, slots=True, kw_only=True)
@@ -114,12 +121,7 @@ def find_frontiers(
         )
     if passable.dtype != np.bool_:
         raise FrontierError(f"passable must be a bool array, got {passable.dtype}")
-    if min_size_cells < 1:
-        raise FrontierError(f"min_size_cells must be >= 1, got {min_size_cells}")
-    if not (math.isfinite(goal_spacing_m) and goal_spacing_m > 0):
-        raise FrontierError(f"goal_spacing_m must be a finite number > 0, got {goal_spacing_m}")
-    if not (math.isfinite(snap_radius_m) and snap_radius_m >= 0):
-        raise FrontierError(f"snap_radius_m must be a finite number >= 0, got {snap_radius_m}")
+    _check_parameters(min_size_cells, goal_spacing_m, snap_radius_m)
 
     labels, count = ndimage.label(frontier_mask(cells), structure=np.ones((3, 3), dtype=bool))
     if count == 0 or not passable.any():
@@ -134,9 +136,32 @@ def find_frontiers(
     # Group cell indices per label, each in increasing flat index.
     by_label = order[np.argsort(flat_labels[order], kind="stable")]
     bounds = np.searchsorted(flat_labels[by_label], np.arange(1, count + 2))
-    frontiers: list[Frontier] = []
     members_list = [by_label[bounds[i] : bounds[i + 1]] for i in range(count)]
     members_list.sort(key=lambda m: int(m[0]))
+    return _frontiers(
+        members_list,
+        geometry,
+        snap_distance=snap_distance,
+        nearest=nearest,
+        min_size_cells=min_size_cells,
+        goal_spacing_m=goal_spacing_m,
+        snap_radius_m=snap_radius_m,
+    )
+
+
+def _frontiers(
+    members_list: list[npt.NDArray[np.int64]],
+    geometry: GridGeometry,
+    *,
+    snap_distance: npt.NDArray[np.float64],
+    nearest: npt.NDArray[np.intp],
+    min_size_cells: int,
+    goal_spacing_m: float,
+    snap_radius_m: float,
+) -> list[Frontier]:
+    """Frontiers from groups of flat cell indices (each increasing), in the given order."""
+    res = geometry.resolution_m
+    frontiers: list[Frontier] = []
     for members in members_list:
         if members.size < min_size_cells:
             continue
@@ -165,6 +190,131 @@ def find_frontiers(
             )
         )
     return frontiers
+
+
+def _check_parameters(min_size_cells: int, goal_spacing_m: float, snap_radius_m: float) -> None:
+    if min_size_cells < 1:
+        raise FrontierError(f"min_size_cells must be >= 1, got {min_size_cells}")
+    if not (math.isfinite(goal_spacing_m) and goal_spacing_m > 0):
+        raise FrontierError(f"goal_spacing_m must be a finite number > 0, got {goal_spacing_m}")
+    if not (math.isfinite(snap_radius_m) and snap_radius_m >= 0):
+        raise FrontierError(f"snap_radius_m must be a finite number >= 0, got {snap_radius_m}")
+
+
+def cluster_cells(flat: npt.NDArray[np.int64], width: int) -> list[npt.NDArray[np.int64]]:
+    """8-connected groups of the cells ``flat`` (increasing flat indices on a grid of
+    ``width`` columns), each increasing, ordered by their first cell.
+
+    The groups of ``ndimage.label`` with a 3 x 3 structure, from a graph of the given cells
+    only (no pass over the whole grid).
+    """
+    n = flat.size
+    if n == 0:
+        return []
+    ix = flat % width
+    rows: list[npt.NDArray[np.int64]] = []
+    cols: list[npt.NDArray[np.int64]] = []
+    for step, dx in ((1, 1), (width - 1, -1), (width, 0), (width + 1, 1)):
+        wanted = flat + step
+        pos = np.minimum(np.searchsorted(flat, wanted), n - 1)
+        ok = (flat[pos] == wanted) & (ix + dx >= 0) & (ix + dx < width)
+        rows.append(np.flatnonzero(ok))
+        cols.append(pos[ok])
+    src, dst = np.concatenate(rows), np.concatenate(cols)
+    graph = coo_array((np.ones(src.size, dtype=np.int8), (src, dst)), shape=(n, n))
+    count, labels = connected_components(graph, directed=False)
+    order = np.argsort(labels, kind="stable")  # each group stays in increasing flat order
+    bounds = np.searchsorted(labels[order], np.arange(count + 1))
+    groups = [flat[order[bounds[i] : bounds[i + 1]]] for i in range(count)]
+    groups.sort(key=lambda m: int(m[0]))
+    return groups
+
+
+class FrontierTracker:
+    """:func:`find_frontiers` for a changing map, recomputing around changed cells.
+
+    The frontier mask and the nearest-passable field (distance and cell) are kept between
+    map versions; :meth:`update` recomputes them in the windows it is given.
+    """
+
+    def __init__(
+        self,
+        geometry: GridGeometry,
+        *,
+        min_size_cells: int = 3,
+        goal_spacing_m: float = 1.0,
+        snap_radius_m: float = 0.5,
+    ) -> None:
+        """Start from an all-unknown map (no frontier).
+
+        Raises:
+            FrontierError: a parameter is out of range.
+        """
+        _check_parameters(min_size_cells, goal_spacing_m, snap_radius_m)
+        self.geometry = geometry
+        self.min_size_cells = min_size_cells
+        self.goal_spacing_m = goal_spacing_m
+        self.snap_radius_m = snap_radius_m
+        shape = (geometry.height, geometry.width)
+        self.mask = np.zeros(shape, dtype=bool)
+        self._snap_distance = np.full(shape, np.inf)
+        self._nearest = np.zeros((2, *shape), dtype=np.intp)
+        #: Cells beyond which a passable cell cannot be a snap target.
+        self._snap_cells = math.ceil(snap_radius_m / geometry.resolution_m) + 1
+
+    def update(
+        self,
+        cells: npt.NDArray[np.int8],
+        passable: npt.NDArray[np.bool_],
+        windows: list[tuple[slice, slice]],
+    ) -> list[Frontier]:
+        """Frontiers of ``cells``, where only the ``windows`` changed since the last call.
+
+        A window must hold every cell whose value or passability changed, grown by one cell.
+
+        Raises:
+            FrontierError: shapes disagree with the geometry.
+        """
+        expected = (self.geometry.height, self.geometry.width)
+        if cells.shape != expected or passable.shape != expected:
+            raise FrontierError(
+                f"cells {cells.shape} and passable {passable.shape} must match geometry {expected}"
+            )
+        height, width = expected
+        res, m = self.geometry.resolution_m, self._snap_cells
+        for rows, cols in windows:
+            r0, r1 = max(rows.start - 1, 0), min(rows.stop + 1, height)
+            c0, c1 = max(cols.start - 1, 0), min(cols.stop + 1, width)
+            fresh = frontier_mask(cells[r0:r1, c0:c1])
+            # The window's own border lacks outside neighbours: keep only its inside.
+            self.mask[rows, cols] = fresh[
+                rows.start - r0 : rows.stop - r0, cols.start - c0 : cols.stop - c0
+            ]
+            # The nearest-passable field within the snap radius, around the window.
+            s0, s1 = max(rows.start - m, 0), min(rows.stop + m, height)
+            t0, t1 = max(cols.start - m, 0), min(cols.stop + m, width)
+            q0, q1 = max(s0 - m, 0), min(s1 + m, height)
+            p0, p1 = max(t0 - m, 0), min(t1 + m, width)
+            near = passable[q0:q1, p0:p1]
+            if near.any():
+                distance, index = ndimage.distance_transform_edt(
+                    ~near, sampling=res, return_indices=True
+                )
+                self._snap_distance[s0:s1, t0:t1] = distance[s0 - q0 : s1 - q0, t0 - p0 : t1 - p0]
+                self._nearest[0, s0:s1, t0:t1] = index[0, s0 - q0 : s1 - q0, t0 - p0 : t1 - p0] + q0
+                self._nearest[1, s0:s1, t0:t1] = index[1, s0 - q0 : s1 - q0, t0 - p0 : t1 - p0] + p0
+            else:
+                self._snap_distance[s0:s1, t0:t1] = np.inf
+        groups = cluster_cells(np.flatnonzero(self.mask), width)
+        return _frontiers(
+            groups,
+            self.geometry,
+            snap_distance=self._snap_distance,
+            nearest=self._nearest,
+            min_size_cells=self.min_size_cells,
+            goal_spacing_m=self.goal_spacing_m,
+            snap_radius_m=self.snap_radius_m,
+        )
 
 
 def _goals(

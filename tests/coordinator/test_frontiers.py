@@ -11,10 +11,21 @@ import numpy.typing as npt
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
+from scipy import ndimage
 
 from coordinator.errors import FrontierError
-from coordinator.frontiers import Frontier, find_frontiers, frontier_mask
+from coordinator.frontiers import (
+    Frontier,
+    FrontierTracker,
+    cluster_cells,
+    find_frontiers,
+    frontier_mask,
+)
+from gridmap.coarse_planner import CoarsePlanner
+from gridmap.planning import traversable
 from protocol.grid import FREE, OCCUPIED, UNKNOWN, GridGeometry
+from sims.laser import LaserConfig, LaserScanner
+from sims.worlds import load_world, world_names
 
 RES = 0.1
 
@@ -219,3 +230,96 @@ def test_shape_mismatch_is_rejected() -> None:
     cells, geometry = make(["..?", "..."])
     with pytest.raises(FrontierError, match="must match geometry"):
         find_frontiers(cells, geometry, np.ones((3, 3), dtype=bool))
+
+
+# -- the cell-graph grouping and the incremental tracker ---------------------------------
+
+
+def label_groups(mask: npt.NDArray[np.bool_]) -> list[list[int]]:
+    """Groups of ndimage.label (3 x 3), as sorted flat indices, ordered by first cell."""
+    labels, count = ndimage.label(mask, structure=np.ones((3, 3), dtype=bool))
+    flat = labels.ravel()
+    groups = [np.flatnonzero(flat == i + 1).tolist() for i in range(count)]
+    return sorted(groups, key=lambda g: g[0])
+
+
+@settings(max_examples=80, deadline=None)
+@given(
+    seed=st.integers(0, 2**32 - 1),
+    size=st.tuples(st.integers(1, 30), st.integers(1, 30)),
+    density=st.floats(0.05, 0.9),
+)
+def test_cluster_cells_groups_as_ndimage_label(
+    seed: int, size: tuple[int, int], density: float
+) -> None:
+    """Grouping the cells as a sparse graph gives the 8-connected labels, in the same order."""
+    mask = np.random.default_rng(seed).random(size) < density
+    groups = cluster_cells(np.flatnonzero(mask), size[1])
+    assert [g.tolist() for g in groups] == label_groups(mask)
+
+
+def reveal_sequence(
+    truth: npt.NDArray[np.int8], seed: int, steps: int
+) -> list[npt.NDArray[np.int8]]:
+    """Maps that reveal square patches of ``truth`` one after another."""
+    rng = np.random.default_rng(seed)
+    height, width = truth.shape
+    cells = np.full(truth.shape, UNKNOWN, dtype=np.int8)
+    maps = []
+    for _ in range(steps):
+        y, x = rng.integers(0, height), rng.integers(0, width)
+        size = int(rng.integers(2, 12))
+        cells[y : y + size, x : x + size] = truth[y : y + size, x : x + size]
+        maps.append(cells.copy())
+    return maps
+
+
+def tracked_equals_found(maps: list[npt.NDArray[np.int8]], geometry: GridGeometry) -> None:
+    """For each map in turn, the tracker's frontiers equal find_frontiers' on that map."""
+    planner = CoarsePlanner(geometry, 0.2)
+    tracker = FrontierTracker(geometry)
+    for cells in maps:
+        windows = planner.update(cells)
+        tracked = tracker.update(cells, np.asarray(planner.passable), windows)
+        found = find_frontiers(cells, geometry, traversable(cells, geometry, 0.2))
+        assert tracked == found
+
+
+@settings(max_examples=40, deadline=None)
+@given(seed=st.integers(0, 2**32 - 1), size=st.tuples(st.integers(1, 40), st.integers(1, 40)))
+def test_tracker_follows_a_changing_map(seed: int, size: tuple[int, int]) -> None:
+    """Updating from changed windows gives the frontiers a full recomputation gives."""
+    width, height = size
+    truth = random_map(seed, width, height)
+    geometry = GridGeometry(width=width, height=height, resolution_m=0.05)
+    tracked_equals_found(reveal_sequence(truth, seed, 5), geometry)
+
+
+@pytest.mark.parametrize("world", world_names())
+def test_tracker_matches_on_the_built_in_worlds(world: str) -> None:
+    """On every built-in world, scans revealed one by one give the same frontiers both ways."""
+    truth = load_world(world)
+    geometry = truth.geometry
+    free = np.argwhere(traversable(np.asarray(truth.cells), geometry, 0.2))
+    rng = np.random.default_rng(0)
+    scanner = LaserScanner(LaserConfig())
+    cells = np.full((geometry.height, geometry.width), UNKNOWN, dtype=np.int8)
+    maps = []
+    for _ in range(6):
+        iy, ix = free[rng.integers(len(free))]
+        index, values = scanner.scan(truth, *geometry.cell_to_world(int(ix), int(iy)), 0.0)
+        flat = cells.reshape(-1)
+        flat[index] = np.maximum(flat[index], values)
+        maps.append(cells.copy())
+    tracked_equals_found(maps, geometry)
+
+
+def test_tracker_parameters_are_validated() -> None:
+    """Out-of-range tracker parameters raise FrontierError."""
+    geometry = GridGeometry(width=3, height=3, resolution_m=RES)
+    with pytest.raises(FrontierError, match="goal_spacing_m"):
+        FrontierTracker(geometry, goal_spacing_m=0.0)
+    with pytest.raises(FrontierError, match="must match geometry"):
+        FrontierTracker(geometry).update(
+            np.zeros((2, 2), dtype=np.int8), np.zeros((2, 2), bool), []
+        )
