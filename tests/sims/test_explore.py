@@ -12,10 +12,10 @@ import pytest
 
 from cli.sim import main as sim_main
 from coordinator.services.exploration import IterationInfo
+from coordinator.services.summary import floor_coverage
 from protocol.grid import FREE
 from sims.errors import SimError
 from sims.fleet import ExploreScenario, run_in_process, run_processes
-from coordinator.services.summary import floor_coverage
 from sims.worlds import load_world
 from tests.sims.small_world import write_two_rooms
 
