@@ -16,7 +16,9 @@ from cli.common import (
     ConfigFile,
     HelpFormatter,
     ListWorlds,
+    add_bus_arguments,
     add_version,
+    bus_config_from_args,
     configure_logging,
     fail,
     flags_given,
@@ -24,7 +26,7 @@ from cli.common import (
     parse_xy,
     stop_on_signals,
 )
-from protocol.bus import Bus, add_bus_arguments, bus_config_from_args
+from protocol.bus import Bus
 from protocol.config import ConfigError, config_from_mapping
 from protocol.errors import ConnectInterruptedError
 

@@ -24,6 +24,7 @@ from coordinator.errors import CoordinatorError
 from gridmap.errors import GridMapError
 from gridmap.map_server import load_map
 from gridmap.occupancy import OccupancyMap
+from protocol.bus import MODES, BusConfig, Mode
 from protocol.errors import ProtocolError
 
 __all__ = [
@@ -33,8 +34,10 @@ __all__ = [
     "HelpFormatter",
     "ListWorlds",
     "StopSignal",
+    "add_bus_arguments",
     "add_quick",
     "add_version",
+    "bus_config_from_args",
     "check_out_dir",
     "configure_logging",
     "fail",
@@ -270,3 +273,50 @@ def parse_xy(text: str) -> tuple[float, float]:
     if not (math.isfinite(x) and math.isfinite(y)):
         raise argparse.ArgumentTypeError(f"X,Y must be finite numbers, got {text!r}")
     return x, y
+
+
+def add_bus_arguments(parser: argparse.ArgumentParser, *, default_mode: Mode) -> None:
+    """Add the Zenoh examples' flags (-m, -e/--connect, -l/--listen, -c/--zenoh-config)."""
+    group = parser.add_argument_group("zenoh")
+    group.add_argument(
+        "-m", "--mode", choices=MODES, default=default_mode, help="Zenoh session mode"
+    )
+    group.add_argument(
+        "-e",
+        "--connect",
+        action="append",
+        default=[],
+        metavar="ENDPOINT",
+        help="endpoint to connect to, e.g. tcp/127.0.0.1:7447 (repeatable)",
+    )
+    group.add_argument(
+        "-l",
+        "--listen",
+        action="append",
+        default=[],
+        metavar="ENDPOINT",
+        help="endpoint to listen on, e.g. tcp/0.0.0.0:7447 (repeatable)",
+    )
+    group.add_argument(
+        "-c",
+        "--zenoh-config",
+        default=None,
+        metavar="FILE",
+        help="a Zenoh json5 configuration file (flags override it)",
+    )
+    group.add_argument("--lease-s", type=float, default=None, help="link lease in seconds")
+    group.add_argument(
+        "--multicast-scouting", action="store_true", help="enable multicast discovery"
+    )
+
+
+def bus_config_from_args(args: argparse.Namespace) -> BusConfig:
+    """The BusConfig that :func:`add_bus_arguments` flags describe."""
+    return BusConfig(
+        mode=args.mode,
+        connect=tuple(args.connect),
+        listen=tuple(args.listen),
+        config_file=args.zenoh_config,
+        multicast_scouting=args.multicast_scouting,
+        lease_s=args.lease_s,
+    )

@@ -23,7 +23,9 @@ from cli.common import (
     ConfigFile,
     HelpFormatter,
     ListWorlds,
+    add_bus_arguments,
     add_version,
+    bus_config_from_args,
     check_out_dir,
     configure_logging,
     fail,
@@ -40,7 +42,7 @@ from coordinator.services.exploration import (
 from coordinator.services.result_io import save_result
 from coordinator.services.summary import build_summary
 from gridmap.occupancy import OccupancyMap
-from protocol.bus import Bus, add_bus_arguments, bus_config_from_args
+from protocol.bus import Bus
 
 DESCRIPTION = """\
 Run the exploration coordinator of one fleet: fuse the agents' maps, assign frontiers,
@@ -163,7 +165,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         world = load_occupancy(args.world)
         geometry = world.geometry
         config = _config(args, words)
-        with Bus(bus_config_from_args(args)) as bus:
+        with Bus(bus_config_from_args(args), stop=stop) as bus:
             coordinator = ExplorationCoordinator(
                 bus, config, geometry, make_allocator(args.allocator)
             )

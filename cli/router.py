@@ -13,13 +13,15 @@ from cli.common import (
     USER_ERRORS,
     ConfigFile,
     HelpFormatter,
+    add_bus_arguments,
     add_version,
+    bus_config_from_args,
     configure_logging,
     fail,
     flags_given,
     stop_on_signals,
 )
-from protocol.bus import Bus, BusConfig, add_bus_arguments, bus_config_from_args
+from protocol.bus import Bus, BusConfig
 from protocol.errors import ConnectInterruptedError
 from protocol.keys import alive_key
 

@@ -10,7 +10,6 @@ loop drains the inbox and does the work.
 
 from __future__ import annotations
 
-import argparse
 import json
 import logging
 import threading
@@ -41,8 +40,6 @@ __all__ = [
     "QosClass",
     "Request",
     "Stream",
-    "add_bus_arguments",
-    "bus_config_from_args",
     "wait_until",
 ]
 
@@ -147,53 +144,6 @@ class BusConfig:
         except zenoh.ZError as exc:
             raise BusError(f"invalid Zenoh configuration: {exc}") from exc
         return conf
-
-
-def add_bus_arguments(parser: argparse.ArgumentParser, *, default_mode: Mode) -> None:
-    """Add the Zenoh examples' flags (-m, -e/--connect, -l/--listen, -c/--config)."""
-    group = parser.add_argument_group("zenoh")
-    group.add_argument(
-        "-m", "--mode", choices=MODES, default=default_mode, help="Zenoh session mode"
-    )
-    group.add_argument(
-        "-e",
-        "--connect",
-        action="append",
-        default=[],
-        metavar="ENDPOINT",
-        help="endpoint to connect to, e.g. tcp/127.0.0.1:7447 (repeatable)",
-    )
-    group.add_argument(
-        "-l",
-        "--listen",
-        action="append",
-        default=[],
-        metavar="ENDPOINT",
-        help="endpoint to listen on, e.g. tcp/0.0.0.0:7447 (repeatable)",
-    )
-    group.add_argument(
-        "-c",
-        "--zenoh-config",
-        default=None,
-        metavar="FILE",
-        help="a Zenoh json5 configuration file (flags override it)",
-    )
-    group.add_argument("--lease-s", type=float, default=None, help="link lease in seconds")
-    group.add_argument(
-        "--multicast-scouting", action="store_true", help="enable multicast discovery"
-    )
-
-
-def bus_config_from_args(args: argparse.Namespace) -> BusConfig:
-    """The BusConfig that :func:`add_bus_arguments` flags describe."""
-    return BusConfig(
-        mode=args.mode,
-        connect=tuple(args.connect),
-        listen=tuple(args.listen),
-        config_file=args.zenoh_config,
-        multicast_scouting=args.multicast_scouting,
-        lease_s=args.lease_s,
-    )
 
 
 class Request:
