@@ -10,14 +10,20 @@ robots within k hops; then an injected :class:`LocalDecider` turns them into its
 What a decision is, and how records are read, is the decider's business: this module never
 looks inside a record.
 
+The peer runs on the owner-loop skeleton (:class:`~protocol.loop.OwnerLoop`) over a
+:class:`~protocol.port.BusPort`: subscriptions only enqueue, the loop's pump waits for each
+round, and a malformed or foreign round is rejected by error class (``loop.rejected``),
+counted as ignored and never fatal.
+
 Delivery: a put made before Zenoh knows the remote subscriber is dropped, which happens when
-a new neighbour appears (the owner should wait for the publishers to match first; see
-``Bus.wait_matched``). An agent stalled on round k re-sends its own round k flagged
-``stalled``; a receiver that has sent its round k answers with it (unflagged, so answers
-never ask back). That recovers every loss: if a neighbour has not sent round k yet, it is
-itself waiting on an earlier round and stalls in turn, down to a round somebody has sent.
-Keeping the two latest rounds suffices, since an agent is at most one round ahead of any
-neighbour (it cannot finish round k without their round k). Duplicates are ignored.
+a new neighbour appears (the owner should wait for the publisher of :attr:`TrackingPeer.key`
+to match first; see ``Bus.wait_matched``). An agent stalled on round k re-sends its own
+round k flagged ``stalled``; a receiver that has sent its round k answers with it
+(unflagged, so answers never ask back). That recovers every loss: if a neighbour has not
+sent round k yet, it is itself waiting on an earlier round and stalls in turn, down to a
+round somebody has sent. Keeping the two latest rounds suffices, since an agent is at most
+one round ahead of any neighbour (it cannot finish round k without their round k).
+Duplicates are ignored.
 
 The stall timer is adaptive, because most silences are not losses: agents sharing one
 process (and its interpreter lock) are often merely slow. The first re-send comes after
@@ -36,19 +42,21 @@ import dataclasses
 import logging
 import math
 import time
-from collections.abc import Callable, Iterable, Mapping
+from collections.abc import Iterable, Mapping
 from dataclasses import dataclass
-from typing import Generic, Literal, Protocol, TypeVar
+from typing import Final, Generic, Literal, Protocol, TypeVar
 
 from agents.errors import AgentConfigError
 from agents.tracking_round import Position, RoundBook, SentRound
-from protocol.bus import Bus, Inbox, Publisher
 from protocol.codec import decode, encode
-from protocol.errors import KeyExprError, ProtocolError
+from protocol.errors import BusError, FieldError, KeyExprError
 from protocol.keys import agent_key, check_chunk, parse_agent_key
+from protocol.loop import Clock, OwnerLoop
 from protocol.messages import TrackRound
+from protocol.port import BusPort, PublisherPort, QosClass
 
 __all__ = [
+    "TRACK_QOS",
     "FloodMode",
     "LocalDecider",
     "PeerConfig",
@@ -63,7 +71,8 @@ log = logging.getLogger(__name__)
 D = TypeVar("D")
 D_co = TypeVar("D_co", covariant=True)
 FloodMode = Literal["all", "new"]
-_TAG = "track"
+#: The QoS class of the rounds (reliable control traffic).
+TRACK_QOS: Final[QosClass] = "control"
 
 
 class LocalDecider(Protocol[D_co]):
@@ -187,20 +196,22 @@ class _Counters:
 
 
 class TrackingPeer(Generic[D]):
-    """One agent's side of the rounds; drive it from one thread (its bus is not shared)."""
+    """One agent's side of the rounds; drive it from one thread (its loop is not shared).
+
+    Round deadlines and re-sends are timed on ``clock`` (the loop's injected clock).
+    """
 
     def __init__(
         self,
-        bus: Bus,
+        bus: BusPort,
         config: PeerConfig,
         decider: LocalDecider[D],
-        clock: Callable[[], float] = time.monotonic,
+        clock: Clock = time.monotonic,
     ) -> None:
-        self.bus = bus
         self.config = config
         self.decider = decider
-        self._clock = clock
-        self._inbox = Inbox()
+        # Only a handled round changes what the pump waits for: one wait, no polling.
+        self.loop = OwnerLoop(bus, name=config.agent_id, clock=clock, poll_s=config.round_timeout_s)
         self._book = RoundBook(
             rounds=config.rounds,
             resend_after_s=config.resend_after_s,
@@ -208,9 +219,9 @@ class TrackingPeer(Generic[D]):
             resend_round_factor=config.resend_round_factor,
         )
         self._subscribed: set[str] = set()
-        self._rejected_kinds: set[str] = set()
         self._count = _Counters()
-        self.publisher: Publisher = bus.publisher(self.key_of(config.agent_id), "control")
+        self.key = self.key_of(config.agent_id)
+        self.publisher: PublisherPort = bus.publisher(self.key, TRACK_QOS)
 
     def key_of(self, agent_id: str) -> str:
         """The track key of an agent of this fleet."""
@@ -223,7 +234,7 @@ class TrackingPeer(Generic[D]):
         subscribed; their messages are counted and ignored unless they are neighbours again.
         """
         for n in sorted(set(neighbours) - self._subscribed - {self.config.agent_id}):
-            self.bus.subscribe(self.key_of(n), self._inbox, _TAG)
+            self.loop.subscribe(self.key_of(n), self._take_round)
             self._subscribed.add(n)
 
     def totals(self) -> PeerStats:
@@ -236,18 +247,18 @@ class TrackingPeer(Generic[D]):
             bytes_resent=c.bytes_resent,
             messages_received=c.received,
             bytes_received=c.bytes_received,
-            messages_ignored=c.ignored,
+            messages_ignored=self._ignored(),
         )
 
     def service(self) -> None:
         """Handle what arrived while idle: buffer early rounds, answer stalled neighbours."""
-        for envelope in self._inbox.drain():
-            self._accept(envelope.key, envelope.payload)
+        self.loop.drain()
 
     def run_step(self, job: StepInput) -> StepResult[D]:
         """Run ``rounds`` rounds for ``job`` and decide (or report the missing neighbours)."""
-        t0 = self._clock()
-        before = dataclasses.replace(self._count)
+        clock = self.loop.clock
+        t0 = clock()
+        before = self.totals()
         me = self.config.agent_id
         neighbours = tuple(sorted(set(job.neighbours) - {me}))
         self.listen_to(neighbours)
@@ -260,12 +271,12 @@ class TrackingPeer(Generic[D]):
             if not neighbours:
                 done = k + 1  # nobody listens for this round and nothing can arrive
                 continue
-            started = self._clock()
+            started = clock()
             self._send(job.step, k, known if self.config.flood == "all" else fresh)
             missing = self._await_round((job.step, k), neighbours)
             if missing:
                 break
-            self._book.round_took(self._clock() - started)
+            self._book.round_took(clock() - started)
             fresh = {}
             for n in neighbours:
                 for rid, rec in self._book.take((job.step, k), n).records().items():
@@ -275,17 +286,17 @@ class TrackingPeer(Generic[D]):
             done = k + 1
         self._count.ignored += self._book.move_to((job.step, self.config.rounds))
         decision = None if missing else self.decider.decide(me, dict(sorted(known.items())))
-        c = self._count
+        after = self.totals()
         stats = PeerStats(
             rounds=done,
-            messages_sent=c.sent - before.sent,
-            bytes_sent=c.bytes_sent - before.bytes_sent,
-            messages_resent=c.resent - before.resent,
-            bytes_resent=c.bytes_resent - before.bytes_resent,
-            messages_received=c.received - before.received,
-            bytes_received=c.bytes_received - before.bytes_received,
-            messages_ignored=c.ignored - before.ignored,
-            wall_s=self._clock() - t0,
+            messages_sent=after.messages_sent - before.messages_sent,
+            bytes_sent=after.bytes_sent - before.bytes_sent,
+            messages_resent=after.messages_resent - before.messages_resent,
+            bytes_resent=after.bytes_resent - before.bytes_resent,
+            messages_received=after.messages_received - before.messages_received,
+            bytes_received=after.bytes_received - before.bytes_received,
+            messages_ignored=after.messages_ignored - before.messages_ignored,
+            wall_s=clock() - t0,
         )
         return StepResult(
             agent_id=me,
@@ -295,6 +306,10 @@ class TrackingPeer(Generic[D]):
             missing=missing,
             stats=stats,
         )
+
+    def _ignored(self) -> int:
+        """Rounds ignored (duplicates, finished rounds) plus messages the loop rejected."""
+        return self._count.ignored + sum(self.loop.rejected.values())
 
     # --- rounds ---------------------------------------------------------------------------
     def _send(self, step: int, k: int, records: Mapping[str, bytes]) -> None:
@@ -318,17 +333,20 @@ class TrackingPeer(Generic[D]):
         return True
 
     def _await_round(self, position: Position, neighbours: tuple[str, ...]) -> tuple[str, ...]:
-        """Wait for every neighbour's round at ``position``; return those missing at the end."""
-        book = self._book
-        deadline = self._clock() + self.config.round_timeout_s
-        self.service()
+        """Wait for every neighbour's round at ``position``; return those missing at the end.
+
+        The loop's pump waits until a neighbour's round arrives (progress) or the next
+        re-send of this stall is due; progress restarts the back-off.
+        """
+        book, loop = self._book, self.loop
+        deadline = loop.clock() + self.config.round_timeout_s
+        loop.drain()
         lacking = book.missing(position, neighbours)
         wait_s = book.first_wait_s()
-        resend_at = self._clock() + wait_s
+        resend_at = loop.clock() + wait_s
         while lacking:
-            now = self._clock()
-            left = deadline - now
-            if left <= 0:
+            now = loop.clock()
+            if now >= deadline:
                 log.warning(
                     "%s: step %d round %d timed out waiting for %s",
                     self.config.agent_id,
@@ -341,30 +359,32 @@ class TrackingPeer(Generic[D]):
                 wait_s = book.next_wait_s(wait_s)
                 resend_at = now + wait_s
                 continue
-            envelope = self._inbox.get(min(left, resend_at - now))
-            if envelope is None:
-                continue
-            self._accept(envelope.key, envelope.payload)
-            self.service()
+            count = len(lacking)
+
+            def progressed(count: int = count) -> bool:
+                return len(book.missing(position, neighbours)) < count
+
+            loop.pump(progressed, min(deadline, resend_at) - now)
             still = book.missing(position, neighbours)
-            if len(still) < len(lacking):  # progress: restart the back-off
+            if len(still) < count:  # progress: restart the back-off
                 wait_s = book.first_wait_s()
-                resend_at = self._clock() + wait_s
+                resend_at = loop.clock() + wait_s
             lacking = still
         return ()
 
-    def _accept(self, key: str, payload: bytes) -> None:
+    def _take_round(self, key: str, payload: bytes) -> None:
+        """Keep a neighbour's round; answer it if it says its sender is stalled.
+
+        Raises:
+            ProtocolError: the payload is not a round, or not one of the key's agent (the
+                loop rejects it).
+        """
         self._count.received += 1
         self._count.bytes_received += len(payload)
-        try:
-            msg = decode(payload, TrackRound)
-            sender = parse_agent_key(key).agent_id
-        except (ProtocolError, KeyExprError) as exc:
-            self._reject(type(exc).__name__, f"bad message on {key}: {exc}")
-            return
+        msg = decode(payload, TrackRound)
+        sender = parse_agent_key(key).agent_id
         if msg.agent_id != sender:
-            self._reject("sender", f"{key} carries a round of {msg.agent_id!r}")
-            return
+            raise FieldError(f"{key} carries a round of {msg.agent_id!r}")
         if msg.stalled:
             self._answer((msg.step, msg.round_index))
         if not self._book.offer(sender, msg):
@@ -372,15 +392,10 @@ class TrackingPeer(Generic[D]):
 
     def _answer(self, position: Position) -> None:
         """Re-send our round at ``position`` to a stalled neighbour (once per interval)."""
-        now = self._clock()
+        now = self.loop.clock()
         # One answer serves every neighbour that asked meanwhile.
-        if self._book.answer_due(position, now) and self._resend(position, stalled=False):
-            self._book.answered(position, now)
-
-    def _reject(self, kind: str, text: str) -> None:
-        self._count.ignored += 1
-        if kind not in self._rejected_kinds:
-            self._rejected_kinds.add(kind)
-            log.warning(
-                "%s: %s (further ones of this kind are not logged)", self.config.agent_id, text
-            )
+        try:
+            if self._book.answer_due(position, now) and self._resend(position, stalled=False):
+                self._book.answered(position, now)
+        except BusError as exc:  # the link or the session went: the neighbour asks again
+            log.info("%s: answer to a stalled round failed: %s", self.config.agent_id, exc)

@@ -4,7 +4,9 @@ Run: python benchmarks/bench_tracking_p2p.py [--robots 100] [--steps 5] [--flood
 The same dynamic scenario (seeded) runs twice: with the centralized local algorithm
 (``run_local``, the baseline) and peer to peer over Zenoh (one client session and thread
 per robot, one router, loopback TCP). The P2P run must choose exactly what the baseline
-chooses; the script prints per-step medians and the P2P / centralized wall-time ratio.
+chooses; the script prints per-step medians and the P2P / centralized wall-time ratio, and
+the process CPU time per step (every thread, Zenoh's included), which a busy machine
+disturbs less than wall time.
 """
 
 from __future__ import annotations
@@ -25,18 +27,20 @@ from sims.tracking_sim import TrackScenario, run_scenario
 
 
 class Timed:
-    """Wraps a solver, keeping each step's wall time and choice."""
+    """Wraps a solver, keeping each step's wall time, CPU time and choice."""
 
     def __init__(self, inner: LocalSolver | P2PSolver) -> None:
         self.inner = inner
         self.wall_s: list[float] = []
+        self.cpu_s: list[float] = []
         self.chosen: list[dict[int, int]] = []
 
     def solve(self, problem: TrackingProblem) -> TrackingSolution:
         """Solve and record."""
-        t0 = time.perf_counter()
+        t0, c0 = time.perf_counter(), time.process_time()
         sol = self.inner.solve(problem)
         self.wall_s.append(time.perf_counter() - t0)
+        self.cpu_s.append(time.process_time() - c0)
         self.chosen.append(sol.chosen)
         return sol
 
@@ -89,6 +93,11 @@ def main(argv: list[str] | None = None) -> int:
     print(
         f"  wall time per step: centralized local {mb * 1e3:.0f} ms, P2P {mp * 1e3:.0f} ms; "
         f"ratio P2P / centralized {mp / mb:.2f}x"
+    )
+    cb, cp = statistics.median(base.cpu_s), statistics.median(p2p.cpu_s)
+    print(
+        f"  CPU time per step: centralized local {cb * 1e3:.0f} ms, P2P {cp * 1e3:.0f} ms; "
+        f"ratio P2P / centralized {cp / cb:.2f}x"
     )
     return 0 if same else 1
 

@@ -18,7 +18,14 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 from types import TracebackType
 
-from agents.tracking_peer import FloodMode, PeerConfig, PeerStats, StepInput, TrackingPeer
+from agents.tracking_peer import (
+    TRACK_QOS,
+    FloodMode,
+    PeerConfig,
+    PeerStats,
+    StepInput,
+    TrackingPeer,
+)
 from agents.tracking_worker import PeerWorker
 from coordinator.tracking.errors import TrackingError
 from coordinator.tracking.layered import LocalDecision
@@ -26,7 +33,7 @@ from coordinator.tracking.model import TrackingProblem, covered_targets, wta_obj
 from coordinator.tracking.records import LayeredDecider, encode_robot
 from coordinator.tracking.solver import TrackingSolution
 from coordinator.tracking.views import rounds_needed
-from protocol.bus import Bus, BusConfig
+from protocol.bus import Bus, BusConfig, Publisher
 from protocol.errors import ProtocolError
 from sims.errors import TrackingRunError
 
@@ -114,6 +121,7 @@ class P2PFleet:
         self.rounds = rounds_needed(config.h)
         self._stack = contextlib.ExitStack()
         self._workers: dict[int, PeerWorker[LocalDecision]] = {}
+        self._buses: dict[int, Bus] = {}
 
     def __enter__(self) -> P2PFleet:
         try:
@@ -155,6 +163,11 @@ class P2PFleet:
             worker.start()
             self._stack.callback(worker.stop, 10.0)
             self._workers[rid] = worker
+            self._buses[rid] = bus
+
+    def _publisher(self, rid: int) -> Publisher:
+        """Robot ``rid``'s round publisher on its session (declared once, by its peer)."""
+        return self._buses[rid].publisher(self._workers[rid].peer.key, TRACK_QOS)
 
     def solve_step(self, problem: TrackingProblem, step: int) -> P2PStep:
         """Run one step on ``problem`` (its robots must be this fleet's robots).
@@ -169,12 +182,12 @@ class P2PFleet:
         graph = problem.communication_graph()
         for rid, nbrs in graph.items():
             self._workers[rid].peer.listen_to(str(n) for n in nbrs)
-        pubs = [self._workers[rid].peer.publisher for rid, nbrs in graph.items() if nbrs]
+        pubs = [self._publisher(rid) for rid, nbrs in graph.items() if nbrs]
         # A put before its subscriber is known is dropped, so every subscription is declared
         # (above) before any robot starts, and the start waits for the publishers to match.
         # matched() only tells that some subscriber is known; a neighbour still unknown at
         # round 0 is caught up by the stalled re-send, so a False here only costs time.
-        self._workers[self.robot_ids[0]].peer.bus.wait_matched(pubs, self.config.matched_timeout_s)
+        self._buses[self.robot_ids[0]].wait_matched(pubs, self.config.matched_timeout_s)
         for r in problem.robots:
             self._workers[r.robot_id].submit(
                 StepInput(

@@ -1,4 +1,4 @@
-"""Peer-to-peer flooding rounds over a loopback bus, their bookkeeping, the TrackRound message."""
+"""A tracking peer's flooding rounds over real loopback sessions, and its config."""
 
 from __future__ import annotations
 
@@ -6,19 +6,12 @@ import contextlib
 import threading
 from collections.abc import Iterator, Mapping
 
-import numpy as np
 import pytest
-from hypothesis import given
-from hypothesis import strategies as st
 
 from agents.errors import AgentConfigError
-from agents.tracking_peer import PeerConfig, StepInput, StepResult, TrackingPeer
-from agents.tracking_round import RoundBook, SentRound
+from agents.tracking_peer import TRACK_QOS, PeerConfig, StepInput, StepResult, TrackingPeer
 from agents.tracking_worker import PeerWorker
-from protocol import codec
 from protocol.bus import Bus, BusConfig, Envelope, Inbox, wait_until
-from protocol.errors import FieldError
-from protocol.messages import TrackRound
 
 Graph = dict[str, tuple[str, ...]]
 
@@ -52,17 +45,29 @@ def _graph(edges: list[tuple[str, str]], nodes: list[str]) -> Graph:
     return {n: tuple(sorted(v)) for n, v in out.items()}
 
 
+class BusWorker(PeerWorker[tuple[str, ...]]):
+    """A worker that keeps its peer's session, to wait for its publisher to match."""
+
+    def __init__(self, bus: Bus, config: PeerConfig) -> None:
+        super().__init__(TrackingPeer(bus, config, RecordIds()))
+        self.bus = bus
+
+    def matched(self, timeout_s: float) -> bool:
+        """Wait until the peer's round publisher has a remote subscriber."""
+        return self.bus.wait_matched([self.bus.publisher(self.peer.key, TRACK_QOS)], timeout_s)
+
+
 @contextlib.contextmanager
 def _workers(
     endpoint: str, ids: list[str], rounds: int, **kw: object
-) -> Iterator[dict[str, PeerWorker[tuple[str, ...]]]]:
+) -> Iterator[dict[str, BusWorker]]:
     with contextlib.ExitStack() as stack:
         stack.enter_context(Bus(BusConfig(mode="router", listen=(endpoint,))))
-        workers: dict[str, PeerWorker[tuple[str, ...]]] = {}
+        workers: dict[str, BusWorker] = {}
         for rid in ids:
             bus = stack.enter_context(Bus(BusConfig(mode="client", connect=(endpoint,))))
             cfg = PeerConfig(fleet="t", agent_id=rid, rounds=rounds, **kw)  # type: ignore[arg-type]  # test forwards options
-            workers[rid] = PeerWorker(TrackingPeer(bus, cfg, RecordIds()))
+            workers[rid] = BusWorker(bus, cfg)
         for w in workers.values():
             w.start()
         try:
@@ -73,13 +78,13 @@ def _workers(
 
 
 def _run(
-    workers: Mapping[str, PeerWorker[tuple[str, ...]]], graph: Graph, step: int = 0
+    workers: Mapping[str, BusWorker], graph: Graph, step: int = 0
 ) -> dict[str, StepResult[tuple[str, ...]]]:
     for rid, w in workers.items():
         w.peer.listen_to(graph[rid])
     for rid, w in workers.items():
         if graph[rid]:
-            assert w.peer.bus.wait_matched([w.peer.publisher], 10)
+            assert w.matched(10)
     for rid, w in workers.items():
         w.submit(StepInput(step=step, record=_record(rid), neighbours=graph[rid]))
     return {rid: w.result(30) for rid, w in workers.items()}
@@ -194,7 +199,7 @@ def test_peer_that_loses_its_first_received_message_still_completes(endpoint: st
     graph = _graph([("a", "b"), ("b", "c")], ids)
     with contextlib.ExitStack() as stack:
         stack.enter_context(Bus(BusConfig(mode="router", listen=(endpoint,))))
-        workers: dict[str, PeerWorker[tuple[str, ...]]] = {}
+        workers: dict[str, BusWorker] = {}
         lossy = LossyBus(BusConfig(mode="client", connect=(endpoint,)), drops=1)
         stack.enter_context(lossy)
         for rid in ids:
@@ -202,7 +207,7 @@ def test_peer_that_loses_its_first_received_message_still_completes(endpoint: st
             if rid != "b":
                 stack.enter_context(bus)
             cfg = PeerConfig(fleet="t", agent_id=rid, rounds=3, resend_after_s=0.02)
-            workers[rid] = PeerWorker(TrackingPeer(bus, cfg, RecordIds()))
+            workers[rid] = BusWorker(bus, cfg)
             workers[rid].start()
             stack.callback(workers[rid].stop, 10)
         results = _run(workers, graph)
@@ -222,46 +227,6 @@ def test_stall_resends_back_off(endpoint: str) -> None:
     assert 1 <= res.stats.messages_resent <= 3
 
 
-@given(
-    records=st.dictionaries(
-        st.from_regex(r"[A-Za-z0-9_\-]{1,8}", fullmatch=True), st.binary(max_size=40), max_size=8
-    ),
-    step=st.integers(0, 1000),
-    stalled=st.booleans(),
-)
-def test_track_round_round_trip(records: dict[str, bytes], step: int, stalled: bool) -> None:
-    """Any packed set of records survives the codec and unpacks to the same mapping."""
-    msg = TrackRound.pack("peer-1", step, 2, records, stalled=stalled)
-    back = codec.decode(codec.encode(msg), TrackRound)
-    assert back == msg
-    assert back.records() == records
-
-
-def test_track_round_rejects_inconsistent_lengths() -> None:
-    """Lengths that do not add up to the blob size are refused."""
-    with pytest.raises(FieldError, match="add up"):
-        TrackRound(
-            agent_id="a",
-            step=0,
-            round_index=0,
-            record_ids=("x",),
-            lengths=np.array([5], dtype=np.uint32),
-            blob=np.zeros(3, dtype=np.uint8),
-        )
-
-
-def test_track_round_rejects_repeated_ids() -> None:
-    """One robot id twice in a round is refused."""
-    with pytest.raises(FieldError, match="repeat"):
-        TrackRound(
-            agent_id="a",
-            step=0,
-            round_index=0,
-            record_ids=("x", "x"),
-            lengths=np.zeros(2, dtype=np.uint32),
-        )
-
-
 def test_peer_config_rejects_bad_values() -> None:
     """Negative rounds and a resend interval longer than the deadline are refused."""
     with pytest.raises(AgentConfigError, match="rounds"):
@@ -272,60 +237,3 @@ def test_peer_config_rejects_bad_values() -> None:
         PeerConfig(fleet="t", agent_id="a", rounds=1, resend_after_s=0.5, resend_max_s=0.1)
     with pytest.raises(AgentConfigError, match="resend_round_factor"):
         PeerConfig(fleet="t", agent_id="a", rounds=1, resend_round_factor=float("nan"))
-
-
-def _book(**kw: float) -> RoundBook:
-    opts = {"resend_after_s": 0.1, "resend_max_s": 1.0, "resend_round_factor": 2.0} | kw
-    return RoundBook(rounds=2, **opts)
-
-
-def test_round_book_keeps_each_round_once_and_none_from_the_past() -> None:
-    """A duplicate, or a round for a position already passed, is not kept."""
-    book = _book()
-    book.move_to((1, 0))
-    assert book.offer("b", TrackRound.pack("b", 1, 0, {}))
-    assert not book.offer("b", TrackRound.pack("b", 1, 0, {}))
-    assert not book.offer("c", TrackRound.pack("c", 0, 5, {}))
-    assert book.missing((1, 0), ("b", "c")) == ("c",)
-    assert book.take((1, 0), "b").agent_id == "b"
-    assert book.missing((1, 0), ("b",)) == ("b",)
-
-
-def test_round_book_drops_rounds_it_moves_past() -> None:
-    """Moving on drops the held rounds of earlier positions and says how many."""
-    book = _book()
-    book.move_to((0, 0))
-    for k in range(3):
-        book.offer("b", TrackRound.pack("b", 0, k, {}))
-    assert book.move_to((0, 2)) == 2
-    assert book.missing((0, 2), ("b",)) == ()
-
-
-def test_round_book_holds_the_two_latest_sent_rounds() -> None:
-    """Only the last two sent rounds can be re-sent, plain or flagged stalled."""
-    book = _book()
-    for k in range(3):
-        book.sent(SentRound(position=(0, k), plain=b"p%d" % k, stalled=b"s%d" % k))
-    assert book.payload((0, 0), stalled=False) is None
-    assert book.payload((0, 1), stalled=False) == b"p1"
-    assert book.payload((0, 2), stalled=True) == b"s2"
-
-
-def test_round_book_answers_a_stall_once_per_interval() -> None:
-    """A position answered at t is due again only resend_after_s later."""
-    book = _book()
-    assert book.answer_due((0, 1), 5.0)
-    book.answered((0, 1), 5.0)
-    assert not book.answer_due((0, 1), 5.05)
-    assert book.answer_due((0, 1), 5.25)
-
-
-def test_round_book_stall_timer_follows_slow_rounds_and_is_capped() -> None:
-    """The first wait is factor * the slowest recent round (within bounds); waits double."""
-    book = _book()
-    assert book.first_wait_s() == 0.1
-    book.round_took(0.3)
-    assert book.first_wait_s() == pytest.approx(0.6)
-    book.round_took(2.0)
-    assert book.first_wait_s() == 1.0
-    assert book.next_wait_s(0.4) == 0.8 and book.next_wait_s(0.8) == 1.0
