@@ -1,39 +1,76 @@
-"""One exploration iteration as a pure function: map -> frontiers -> costs -> allocation.
+"""One exploration iteration: map -> frontiers -> costs -> allocation.
 
 DESIGN.md "Iteration semantics": frontiers of the fused floor map are sampled into goals,
 every robot's path cost to every goal is its shortest grid path for its radius, and an
-:class:`~coordinator.allocation.Allocator` picks goals. The same planner code serves the
-agents (:class:`gridmap.planning.GridPathPlanner`), so an agent drives the path whose length
-the coordinator costed.
+:class:`~coordinator.allocation.Allocator` picks goals. Two planners do the costing, chosen
+by :attr:`ExplorationConfig.planner` (registry :data:`PLANNERS`):
+
+* ``"exact"``: Dijkstra on the fine grid, everything recomputed from each map (the planner
+  the agents' :class:`gridmap.planning.GridPathPlanner` uses, so an agent drives the path
+  whose length the coordinator costed);
+* ``"coarse"``: one distance field per robot on the block graph of
+  :mod:`gridmap.coarse_planner`, kept up to date from the cells that changed, with frontiers
+  from :class:`~coordinator.frontiers.FrontierTracker` (docs/planning.md has the measurements).
+
+A planner object keeps its grids between iterations; :func:`plan_iteration` is the one-shot
+form.
 """
 
 from __future__ import annotations
 
 import math
-from collections.abc import Sequence
-from dataclasses import dataclass
+import time
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass, field
 from pathlib import Path
+from typing import Protocol
 
 import numpy as np
 import numpy.typing as npt
 
 from coordinator.allocation import Allocation, AllocationProblem, Allocator, Goal
 from coordinator.errors import CoordinatorError
-from coordinator.frontiers import Frontier, find_frontiers
+from coordinator.frontiers import Frontier, FrontierTracker, find_frontiers
+from gridmap.coarse_planner import CoarsePlanner
 from gridmap.planning import GridPlanner, start_cell, traversable
 from protocol.config import load_config
 from protocol.grid import GridGeometry
 
+__all__ = [
+    "PLANNERS",
+    "CoarseIterationPlanner",
+    "ExactIterationPlanner",
+    "ExplorationConfig",
+    "IterationPlan",
+    "IterationPlanner",
+    "RobotState",
+    "make_planner",
+    "plan_iteration",
+]
+
+#: Fine cells ``(ix, iy)`` from a robot to its goal, or None.
+CellPath = list[tuple[int, int]] | None
+
 
 @dataclass(frozen=True, slots=True, kw_only=True)
 class ExplorationConfig:
-    """Frontier and costing parameters shared by the coordinator and the agents."""
+    """Frontier and costing parameters shared by the coordinator and the agents.
+
+    Attributes:
+        planner: ``"exact"`` (fine-grid Dijkstra) or ``"coarse"`` (block graph); see
+            :data:`PLANNERS`.
+        planning_cell_m: block side of the coarse planner; None derives it from the robot
+            radius (:func:`gridmap.coarse_planner.default_planning_cell_m`). The exact
+            planner ignores it.
+    """
 
     robot_radius_m: float = 0.2
     min_frontier_cells: int = 3
     goal_spacing_m: float = 1.0
     snap_radius_m: float = 0.5
     blacklist_radius_m: float = 0.5
+    planner: str = "exact"
+    planning_cell_m: float | None = None
 
     def __post_init__(self) -> None:
         for name in ("robot_radius_m", "goal_spacing_m", "snap_radius_m", "blacklist_radius_m"):
@@ -43,6 +80,16 @@ class ExplorationConfig:
         if self.min_frontier_cells < 1:
             raise CoordinatorError(
                 f"min_frontier_cells must be >= 1, got {self.min_frontier_cells}"
+            )
+        if self.planner not in PLANNERS:
+            raise CoordinatorError(
+                f"planner must be one of {sorted(PLANNERS)}, got {self.planner!r}"
+            )
+        cell = self.planning_cell_m
+        if cell is not None and not (math.isfinite(cell) and cell > 0):
+            raise CoordinatorError(
+                f"planning_cell_m must be a finite number > 0 or None (from the robot "
+                f"radius), got {cell}"
             )
 
     @classmethod
@@ -63,21 +110,246 @@ class RobotState:
 
 @dataclass(frozen=True, slots=True, kw_only=True, eq=False)
 class IterationPlan:
-    """What one iteration decided."""
+    """What one iteration decided.
+
+    Attributes:
+        planning_cell_m: cell size the costs were computed on (the map's resolution for the
+            exact planner).
+        timings_s: wall time of the parts: ``grids`` (traversability and planning graph),
+            ``frontiers``, ``costing`` (distance fields and the cost matrix), ``allocation``.
+    """
 
     frontiers: tuple[Frontier, ...]
     problem: AllocationProblem
     allocation: Allocation
+    planning_cell_m: float = 0.0
+    timings_s: dict[str, float] = field(default_factory=dict)
+    route: Callable[[int, tuple[int, int]], CellPath] | None = field(default=None, repr=False)
 
     def goal_for(self, agent_id: str) -> Goal | None:
         """The goal assigned to ``agent_id``, if any."""
         index = self.allocation.goal_of.get(agent_id)
         return None if index is None else self.problem.goals[index]
 
+    def path_for(self, agent_id: str) -> CellPath:
+        """Fine cells from the robot to its goal, from the distance field already computed.
+
+        Every cell is passable for the robot on the map the plan was made on; None when the
+        robot has no goal.
+        """
+        goal = self.goal_for(agent_id)
+        if goal is None or self.route is None:
+            return None
+        return self.route(self.problem.robot_ids.index(agent_id), goal.cell)
+
     @property
     def any_reachable(self) -> bool:
         """Whether some robot can reach some goal."""
         return bool(np.isfinite(self.problem.costs_m).any())
+
+
+class IterationPlanner(Protocol):
+    """Plans iterations on one map geometry, keeping what it can between them."""
+
+    name: str
+
+    @property
+    def planning_cell_m(self) -> float:
+        """Cell size (m) the costs are computed on."""
+        ...
+
+    def plan(
+        self,
+        cells: npt.NDArray[np.int8],
+        robots: Sequence[RobotState],
+        *,
+        allocator: Allocator,
+        blacklist_xy: Sequence[tuple[float, float]] = (),
+    ) -> IterationPlan:
+        """Frontiers, goals, the robots x goals cost matrix and the allocation."""
+        ...
+
+
+def _goals(
+    frontiers: Sequence[Frontier],
+    geometry: GridGeometry,
+    blacklist_xy: Sequence[tuple[float, float]],
+    radius_m: float,
+) -> list[Goal]:
+    goals: list[Goal] = []
+    for frontier in frontiers:
+        for cell in frontier.goals:
+            xy = geometry.cell_to_world(*cell)
+            if any(math.dist(xy, b) <= radius_m for b in blacklist_xy):
+                continue
+            goals.append(Goal(frontier_id=frontier.id, cell=cell, xy_m=xy))
+    return goals
+
+
+def _timings(*marks: float) -> dict[str, float]:
+    parts = ("grids", "frontiers", "costing", "allocation")
+    return {name: b - a for name, a, b in zip(parts, marks, marks[1:], strict=False)}
+
+
+def _problem(
+    robots: Sequence[RobotState], goals: list[Goal], costs: npt.NDArray[np.float64]
+) -> AllocationProblem:
+    return AllocationProblem(
+        robot_ids=tuple(r.agent_id for r in robots),
+        kinds=tuple(r.kind for r in robots),
+        goals=tuple(goals),
+        costs_m=costs,
+    )
+
+
+class ExactIterationPlanner:
+    """Dijkstra on the fine grid, rebuilt from every map (the reference planner)."""
+
+    name = "exact"
+
+    def __init__(self, geometry: GridGeometry, config: ExplorationConfig) -> None:
+        self.geometry = geometry
+        self.config = config
+
+    @property
+    def planning_cell_m(self) -> float:
+        """The map's resolution: this planner costs on the fine grid."""
+        return self.geometry.resolution_m
+
+    def plan(
+        self,
+        cells: npt.NDArray[np.int8],
+        robots: Sequence[RobotState],
+        *,
+        allocator: Allocator,
+        blacklist_xy: Sequence[tuple[float, float]] = (),
+    ) -> IterationPlan:
+        """Frontiers, goals, the robots x goals cost matrix and the allocation for one map."""
+        geometry, config = self.geometry, self.config
+        t0 = time.perf_counter()
+        passable = traversable(cells, geometry, config.robot_radius_m)
+        t1 = time.perf_counter()
+        frontiers = find_frontiers(
+            cells,
+            geometry,
+            passable,
+            min_size_cells=config.min_frontier_cells,
+            goal_spacing_m=config.goal_spacing_m,
+            snap_radius_m=config.snap_radius_m,
+        )
+        t2 = time.perf_counter()
+        goals = _goals(frontiers, geometry, blacklist_xy, config.blacklist_radius_m)
+        costs = np.full((len(robots), len(goals)), np.inf)
+        planner: GridPlanner | None = None
+        starts: list[tuple[int, int] | None] = []
+        if goals:
+            planner = GridPlanner(passable, geometry.resolution_m)
+            goal_ix = np.array([g.cell[0] for g in goals])
+            goal_iy = np.array([g.cell[1] for g in goals])
+            for row, robot in enumerate(robots):
+                start = start_cell(planner, geometry, robot.x_m, robot.y_m)
+                starts.append(start)
+                if start is not None:
+                    costs[row] = planner.distances_from(start)[goal_iy, goal_ix]
+        t3 = time.perf_counter()
+        problem = _problem(robots, goals, costs)
+        allocation = allocator.allocate(problem)
+        t4 = time.perf_counter()
+
+        def route(row: int, goal: tuple[int, int]) -> CellPath:
+            start = starts[row] if row < len(starts) else None
+            if planner is None or start is None:
+                return None
+            planner.distances_from(start)
+            return planner.path_to(goal)
+
+        return IterationPlan(
+            frontiers=tuple(frontiers),
+            problem=problem,
+            allocation=allocation,
+            planning_cell_m=self.planning_cell_m,
+            timings_s=_timings(t0, t1, t2, t3, t4),
+            route=route,
+        )
+
+
+class CoarseIterationPlanner:
+    """Distance fields on the block graph, grids and frontiers updated from map changes."""
+
+    name = "coarse"
+
+    def __init__(self, geometry: GridGeometry, config: ExplorationConfig) -> None:
+        self.geometry = geometry
+        self.config = config
+        self.grids = CoarsePlanner(geometry, config.robot_radius_m, config.planning_cell_m)
+        self.frontier_tracker = FrontierTracker(
+            geometry,
+            min_size_cells=config.min_frontier_cells,
+            goal_spacing_m=config.goal_spacing_m,
+            snap_radius_m=config.snap_radius_m,
+        )
+        self._frontiers: list[Frontier] = []
+
+    @property
+    def planning_cell_m(self) -> float:
+        """The block side in use (a whole number of fine cells)."""
+        return self.grids.planning_cell_m
+
+    def plan(
+        self,
+        cells: npt.NDArray[np.int8],
+        robots: Sequence[RobotState],
+        *,
+        allocator: Allocator,
+        blacklist_xy: Sequence[tuple[float, float]] = (),
+    ) -> IterationPlan:
+        """Frontiers, goals, the robots x goals cost matrix and the allocation for one map."""
+        geometry, config, grids = self.geometry, self.config, self.grids
+        t0 = time.perf_counter()
+        windows = grids.update(cells)
+        t1 = time.perf_counter()
+        if windows or not self._frontiers:
+            self._frontiers = self.frontier_tracker.update(
+                np.asarray(cells), np.asarray(grids.passable), windows
+            )
+        frontiers = self._frontiers
+        t2 = time.perf_counter()
+        goals = _goals(frontiers, geometry, blacklist_xy, config.blacklist_radius_m)
+        starts = [grids.start_cell(r.x_m, r.y_m) for r in robots] if goals else []
+        fields = grids.distances(starts) if goals else None
+        costs = (
+            fields.costs([g.cell for g in goals])
+            if fields is not None
+            else np.full((len(robots), len(goals)), np.inf)
+        )
+        t3 = time.perf_counter()
+        problem = _problem(robots, goals, costs)
+        allocation = allocator.allocate(problem)
+        t4 = time.perf_counter()
+
+        def route(row: int, goal: tuple[int, int]) -> CellPath:
+            return None if fields is None else grids.path(fields, row, goal)
+
+        return IterationPlan(
+            frontiers=tuple(frontiers),
+            problem=problem,
+            allocation=allocation,
+            planning_cell_m=self.planning_cell_m,
+            timings_s=_timings(t0, t1, t2, t3, t4),
+            route=route,
+        )
+
+
+#: The costing planners by :attr:`ExplorationConfig.planner` name.
+PLANNERS: dict[str, Callable[[GridGeometry, ExplorationConfig], IterationPlanner]] = {
+    "exact": ExactIterationPlanner,
+    "coarse": CoarseIterationPlanner,
+}
+
+
+def make_planner(geometry: GridGeometry, config: ExplorationConfig) -> IterationPlanner:
+    """The planner ``config.planner`` names, for maps of ``geometry``."""
+    return PLANNERS[config.planner](geometry, config)
 
 
 def plan_iteration(
@@ -88,39 +360,13 @@ def plan_iteration(
     allocator: Allocator,
     config: ExplorationConfig,
     blacklist_xy: Sequence[tuple[float, float]] = (),
+    planner: IterationPlanner | None = None,
 ) -> IterationPlan:
-    """Frontiers, goals, the robots x goals cost matrix and the allocation for one map."""
-    passable = traversable(cells, geometry, config.robot_radius_m)
-    frontiers = find_frontiers(
-        cells,
-        geometry,
-        passable,
-        min_size_cells=config.min_frontier_cells,
-        goal_spacing_m=config.goal_spacing_m,
-        snap_radius_m=config.snap_radius_m,
-    )
-    goals: list[Goal] = []
-    for frontier in frontiers:
-        for cell in frontier.goals:
-            xy = geometry.cell_to_world(*cell)
-            if any(math.dist(xy, b) <= config.blacklist_radius_m for b in blacklist_xy):
-                continue
-            goals.append(Goal(frontier_id=frontier.id, cell=cell, xy_m=xy))
-    costs = np.full((len(robots), len(goals)), np.inf)
-    if goals:
-        planner = GridPlanner(passable, geometry.resolution_m)
-        goal_ix = np.array([g.cell[0] for g in goals])
-        goal_iy = np.array([g.cell[1] for g in goals])
-        for row, robot in enumerate(robots):
-            start = start_cell(planner, geometry, robot.x_m, robot.y_m)
-            if start is not None:
-                costs[row] = planner.distances_from(start)[goal_iy, goal_ix]
-    problem = AllocationProblem(
-        robot_ids=tuple(r.agent_id for r in robots),
-        kinds=tuple(r.kind for r in robots),
-        goals=tuple(goals),
-        costs_m=costs,
-    )
-    return IterationPlan(
-        frontiers=tuple(frontiers), problem=problem, allocation=allocator.allocate(problem)
-    )
+    """Frontiers, goals, the robots x goals cost matrix and the allocation for one map.
+
+    Pass the same ``planner`` (from :func:`make_planner`) every iteration to let it keep its
+    grids; without one, a fresh planner of ``config.planner`` plans this map alone.
+    """
+    if planner is None:
+        planner = make_planner(geometry, config)
+    return planner.plan(cells, robots, allocator=allocator, blacklist_xy=blacklist_xy)

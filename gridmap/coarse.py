@@ -7,9 +7,10 @@ cell wide still joins its two sides (requiring blocks to be passable throughout 
 every door narrower than about two blocks). Two nodes of side-by-side blocks are joined when
 some pair of their fine cells across the shared side is passable; nodes of diagonal blocks
 when the 2 x 2 fine cells at the shared corner are all passable (the fine planner's diagonal
-without corner cutting). Edge weights are the distances between the nodes' centroids, so in
-open space the graph measures what the fine 8-connected grid measures, with
-``block_cells**2`` times fewer nodes.
+without corner cutting). An edge weighs what the fine grid would measure between the two
+nodes' centroids: the octile distance, or the Manhattan distance when a part is too thin
+for a diagonal move (no passable 2 x 2 square in it). In open space the graph so measures
+exactly what the fine 8-connected grid measures, with ``block_cells**2`` times fewer nodes.
 
 Every edge stands for fine moves that exist, so a path on this graph contains a fine path
 (:func:`gridmap.refine.refine_path` finds it): the graph connects exactly what the fine grid
@@ -22,6 +23,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Sequence
+from typing import Any
 
 import numpy as np
 import numpy.typing as npt
@@ -30,7 +32,7 @@ from scipy.sparse import csr_array
 
 from gridmap.errors import PlanningError
 
-__all__ = ["CoarseGraph", "block_cells_for"]
+__all__ = ["CoarseGraph", "block_cells_for", "fine_metric"]
 
 Window = tuple[slice, slice]
 
@@ -176,6 +178,8 @@ class CoarseGraph:
         n = parts * self.blocks
         self.centroid_x = np.full(n, np.nan)
         self.centroid_y = np.full(n, np.nan)
+        #: Whether a node's part holds a passable 2 x 2 square, i.e. allows diagonal moves.
+        self.thick = np.zeros(n, dtype=bool)
         self.target = np.full((n, 8, parts), _NO_EDGE, dtype=np.int32)
         self.weight = np.zeros((n, 8, parts), dtype=np.float64)
 
@@ -207,8 +211,17 @@ class CoarseGraph:
         for p in range(self.parts_max):
             self.centroid_x[p * blocks + block] = np.nan
             self.centroid_y[p * blocks + block] = np.nan
+            self.thick[p * blocks + block] = False
         window = self.part[(by0 + 1) * k : (by1 + 1) * k, (bx0 + 1) * k : (bx1 + 1) * k]
         cells = window.reshape(by1 - by0, k, bx1 - bx0, k)
+        if k > 1:
+            # 2 x 2 squares of one part inside one block (never across a block side).
+            a, b = cells[:, :-1, :, :-1], cells[:, 1:, :, :-1]
+            c, d = cells[:, :-1, :, 1:], cells[:, 1:, :, 1:]
+            square = (a > 0) & (a == b) & (a == c) & (a == d)
+            sby, sy, sbx, sx = np.nonzero(square)
+            part = a[sby, sy, sbx, sx].astype(np.int64)
+            self.thick[(part - 1) * blocks + (by0 + sby) * nbx + bx0 + sbx] = True
         full = (cells == 1).all(axis=(1, 3)).reshape(-1)
         self.centroid_x[block[full]] = bx.reshape(-1)[full] * k + (k - 1) / 2
         self.centroid_y[block[full]] = by.reshape(-1)[full] * k + (k - 1) / 2
@@ -285,9 +298,12 @@ class CoarseGraph:
         dst = (other_part.astype(np.int64) - 1) * self.blocks + other_block
         slot = other_part.astype(np.int64) - 1
         self.target[src, direction, slot] = dst
-        weight = self.resolution_m * np.hypot(
-            self.centroid_x[src] - self.centroid_x[dst], self.centroid_y[src] - self.centroid_y[dst]
-        )
+        dx = self.centroid_x[src] - self.centroid_x[dst]
+        dy = self.centroid_y[src] - self.centroid_y[dst]
+        # Diagonal edges cross a passable 2 x 2 corner; side edges move diagonally only if
+        # both parts can (see ``thick``).
+        diagonal = direction >= 4 or (self.thick[src] & self.thick[dst])
+        weight = self.resolution_m * fine_metric(dx, dy, diagonal)
         # A zero weight would read as "no edge" in scipy's sparse graphs.
         self.weight[src, direction, slot] = np.maximum(weight, 1e-9 * self.resolution_m)
 
@@ -300,6 +316,19 @@ class CoarseGraph:
         indices = flat[present]
         data = self.weight.reshape(n, -1)[present]
         return csr_array((data, indices, indptr), shape=(n, n))
+
+
+def fine_metric(
+    dx: npt.NDArray[np.floating[Any]] | npt.NDArray[np.integer[Any]],
+    dy: npt.NDArray[np.floating[Any]] | npt.NDArray[np.integer[Any]],
+    diagonal: npt.NDArray[np.bool_] | bool,
+) -> npt.NDArray[np.float64]:
+    """Length in cells of an offset on the fine grid: octile where diagonal moves are
+    possible, Manhattan where they are not (a part without a passable 2 x 2 square)."""
+    ax, ay = np.abs(dx), np.abs(dy)
+    octile = np.maximum(ax, ay) + (np.sqrt(2.0) - 1.0) * np.minimum(ax, ay)
+    result: npt.NDArray[np.float64] = np.where(diagonal, octile, ax + ay)
+    return result
 
 
 def _first_pairs(a: npt.NDArray[np.int16], b: npt.NDArray[np.int16]) -> npt.NDArray[np.bool_]:

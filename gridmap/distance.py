@@ -5,8 +5,9 @@ distance from each start cell to every coarse node. A start cell is joined to it
 and that node's neighbours by straight segments (a virtual source row appended to the
 graph), and a goal cell is reached the same way from its node and its node's neighbours, so
 a cost measures from the robot's cell to the goal's cell, not from block centre to block
-centre. The measured choice among compiled distance fields (csgraph, scikit-image's
-``graph.MCP``, scikit-fmm) is in ``docs/planning.md``.
+centre. Segments are measured as the fine grid measures them
+(:func:`gridmap.coarse.fine_metric`). The measured choice among compiled distance fields
+(csgraph, scikit-image's ``graph.MCP``, scikit-fmm) is in ``docs/planning.md``.
 """
 
 from __future__ import annotations
@@ -18,7 +19,7 @@ import numpy.typing as npt
 from scipy.sparse import csr_array
 from scipy.sparse.csgraph import dijkstra
 
-from gridmap.coarse import CoarseGraph
+from gridmap.coarse import CoarseGraph, fine_metric
 from gridmap.errors import PlanningError
 
 __all__ = ["DistanceFields"]
@@ -115,8 +116,10 @@ class DistanceFields:
         present = cand >= 0
         safe = np.where(present, cand, 0)
         res = coarse.resolution_m
-        leg = res * np.hypot(
-            coarse.centroid_x[safe] - gx[:, None], coarse.centroid_y[safe] - gy[:, None]
+        leg = res * fine_metric(
+            coarse.centroid_x[safe] - gx[:, None],
+            coarse.centroid_y[safe] - gy[:, None],
+            coarse.thick[safe],
         )
         leg[~present] = np.inf
         for row in range(len(self.starts)):
@@ -128,7 +131,7 @@ class DistanceFields:
             near = np.isin(node, self._candidates[row]) & ok
             if start is not None and near.any():
                 # A goal next to the start: the straight segment, not a detour via a centroid.
-                direct = res * np.hypot(gx - start[0], gy - start[1])
+                direct = res * fine_metric(gx - start[0], gy - start[1], coarse.thick[node])
                 closer = near & (direct < costs[row])
                 costs[row, closer] = direct[closer]
         return costs, best
@@ -139,8 +142,10 @@ class DistanceFields:
         if start is None or nodes.size == 0:
             return np.empty(0)
         coarse = self.coarse
-        weight = coarse.resolution_m * np.hypot(
-            coarse.centroid_x[nodes] - start[0], coarse.centroid_y[nodes] - start[1]
+        weight = coarse.resolution_m * fine_metric(
+            coarse.centroid_x[nodes] - start[0],
+            coarse.centroid_y[nodes] - start[1],
+            coarse.thick[nodes],
         )
         result: npt.NDArray[np.float64] = np.maximum(weight, 1e-9 * coarse.resolution_m)
         return result
