@@ -13,6 +13,7 @@ cells are grouped as a sparse graph of the frontier cells alone.
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from dataclasses import dataclass
 
@@ -259,6 +260,7 @@ class FrontierTracker:
         self.mask = np.zeros(shape, dtype=bool)
         self._snap_distance = np.full(shape, np.inf)
         self._nearest = np.zeros((2, *shape), dtype=np.intp)
+        self._previous: dict[int, Frontier] = {}
         #: Cells beyond which a passable cell cannot be a snap target.
         self._snap_cells = math.ceil(snap_radius_m / geometry.resolution_m) + 1
 
@@ -306,15 +308,43 @@ class FrontierTracker:
             else:
                 self._snap_distance[s0:s1, t0:t1] = np.inf
         groups = cluster_cells(np.flatnonzero(self.mask), width)
-        return _frontiers(
-            groups,
-            self.geometry,
-            snap_distance=self._snap_distance,
-            nearest=self._nearest,
-            min_size_cells=self.min_size_cells,
-            goal_spacing_m=self.goal_spacing_m,
-            snap_radius_m=self.snap_radius_m,
-        )
+        # A group with the same cells as before and no window near it keeps its goals.
+        touched = np.zeros(expected, dtype=bool)
+        for rows, cols in windows:
+            touched[
+                max(rows.start - m, 0) : rows.stop + m, max(cols.start - m, 0) : cols.stop + m
+            ] = True
+        changed_groups: list[npt.NDArray[np.int64]] = []
+        kept: dict[int, Frontier] = {}
+        for members in groups:
+            old = self._previous.get(int(members[0]))
+            if (
+                old is not None
+                and old.cells.shape[0] == members.size
+                and not touched.flat[members].any()
+                and np.array_equal(old.cells[:, 1] * width + old.cells[:, 0], members)
+            ):
+                kept[int(members[0])] = old
+            else:
+                changed_groups.append(members)
+        found = {
+            int(f.cells[0, 1]) * width + int(f.cells[0, 0]): f
+            for f in _frontiers(
+                changed_groups,
+                self.geometry,
+                snap_distance=self._snap_distance,
+                nearest=self._nearest,
+                min_size_cells=self.min_size_cells,
+                goal_spacing_m=self.goal_spacing_m,
+                snap_radius_m=self.snap_radius_m,
+            )
+        }
+        found.update(kept)
+        frontiers = [
+            dataclasses.replace(found[first], id=i) for i, first in enumerate(sorted(found))
+        ]
+        self._previous = {int(f.cells[0, 1]) * width + int(f.cells[0, 0]): f for f in frontiers}
+        return frontiers
 
 
 def _goals(

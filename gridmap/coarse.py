@@ -13,10 +13,14 @@ for a diagonal move (no passable 2 x 2 square in it). In open space the graph so
 exactly what the fine 8-connected grid measures, with ``block_cells**2`` times fewer nodes.
 
 Every edge stands for fine moves that exist, so a path on this graph contains a fine path
-(:func:`gridmap.refine.refine_path` finds it): the graph connects exactly what the fine grid
-connects. Each node keeps its out-edges in fixed slots (8 directions x parts of the
-neighbour block), so an update rewrites the slots of the blocks around a change only and the
-CSR matrix that scipy's Dijkstra reads is a compress of the slots, never a sort.
+(:func:`gridmap.refine.corridor_path` finds it): the graph connects exactly what the fine grid
+connects.
+
+Updates are local. Blocks are grouped in chunks of one block row and ``_CHUNK`` blocks;
+node ids are grouped by chunk (the first part of each block, then the blocks' further parts)
+and each chunk keeps its own slice of the adjacency, so a change rewrites the chunks it
+touches and the chunks around them; the CSR matrix that scipy's Dijkstra reads is a
+concatenation of the chunks' slices, never a sort of all edges.
 """
 
 from __future__ import annotations
@@ -35,8 +39,14 @@ from gridmap.errors import PlanningError
 __all__ = ["CoarseGraph", "block_cells_for", "fine_metric"]
 
 Window = tuple[slice, slice]
+Rect = tuple[int, int, int, int]  # block rows [by0, by1) x block columns [bx0, bx1)
 
-_NO_EDGE = -1
+#: One chunk's adjacency: out-degree per id, then targets and weights in id order.
+Chunk = tuple[npt.NDArray[np.int32], npt.NDArray[np.int32], npt.NDArray[np.float64]]
+
+#: Blocks per chunk (along a block row).
+_CHUNK = 32
+IntArray = npt.NDArray[np.int64]
 
 
 def block_cells_for(cell_m: float, resolution_m: float) -> int:
@@ -51,12 +61,25 @@ def block_cells_for(cell_m: float, resolution_m: float) -> int:
     return max(1, math.floor(cell_m / resolution_m + 1e-9))
 
 
+def fine_metric(
+    dx: npt.NDArray[np.floating[Any]] | npt.NDArray[np.integer[Any]],
+    dy: npt.NDArray[np.floating[Any]] | npt.NDArray[np.integer[Any]],
+    diagonal: npt.NDArray[np.bool_] | bool,
+) -> npt.NDArray[np.float64]:
+    """Length in cells of an offset on the fine grid: octile where diagonal moves are
+    possible, Manhattan where they are not (a part without a passable 2 x 2 square)."""
+    ax, ay = np.abs(dx), np.abs(dy)
+    octile = np.maximum(ax, ay) + (np.sqrt(2.0) - 1.0) * np.minimum(ax, ay)
+    result: npt.NDArray[np.float64] = np.where(diagonal, octile, ax + ay)
+    return result
+
+
 class CoarseGraph:
     """Nodes, centroids and the weighted adjacency (metres) of a changing passable grid.
 
-    Node ids are part-major: node ``(part - 1) * blocks + block`` is the ``part``-th piece
-    (1-based, in raster order of its first cell) of block ``block = by * bx_count + bx``, so a
-    fully passable block is node ``block`` and ids stay put when other blocks change.
+    Node ids: chunk ``c = by * tiles + bx // _CHUNK`` owns ids
+    ``[c * chunk_size, (c + 1) * chunk_size)``; the first ``_CHUNK`` are the first parts of
+    its blocks, the rest its blocks' further parts.
     """
 
     def __init__(self, height: int, width: int, block_cells: int, resolution_m: float) -> None:
@@ -74,19 +97,21 @@ class CoarseGraph:
         self.height, self.width = int(height), int(width)
         self.by_count, self.bx_count = -(-self.height // k), -(-self.width // k)
         self.blocks = self.by_count * self.bx_count
+        self.tiles = -(-self.bx_count // _CHUNK)
         #: Part number of every fine cell, 0 where not passable, on the grid padded by one
         #: block of nothing all round (fine cell (ix, iy) is at [iy + k, ix + k]).
         self.part = np.zeros(((self.by_count + 2) * k, (self.bx_count + 2) * k), dtype=np.int16)
         self.parts_max = 1
-        self._allocate(1)
-        self._graph: csr_array | None = None
+        #: Node id of part ``p >= 2`` of each block at ``[block, p - 2]``; -1 for none.
+        self.extra_id = np.full((self.blocks, 0), -1, dtype=np.int64)
+        self._layout(8)
 
     # -- lookups --------------------------------------------------------------------------
 
     @property
     def nodes(self) -> int:
         """Size of the node id space (some ids are unused)."""
-        return self.parts_max * self.blocks
+        return self.by_count * self.tiles * self.chunk_size
 
     @property
     def cell_m(self) -> float:
@@ -96,31 +121,40 @@ class CoarseGraph:
     @property
     def graph(self) -> csr_array:
         """The directed (symmetric) adjacency with weights in metres, ``nodes`` x ``nodes``."""
-        if self._graph is None:
-            self._graph = self._compress()
-        return self._graph
+        return self.with_rows([], [])
 
-    def node_of(
-        self, ix: npt.NDArray[np.int64], iy: npt.NDArray[np.int64]
-    ) -> npt.NDArray[np.int64]:
+    def with_rows(
+        self, targets: Sequence[IntArray], weights: Sequence[npt.NDArray[np.float64]]
+    ) -> csr_array:
+        """The adjacency with extra rows (out-edges only) appended, as a square CSR matrix."""
+        counts = [c for c, _, _ in self._chunks]
+        counts.append(np.array([t.size for t in targets], dtype=np.int32))
+        indptr = np.zeros(self.nodes + len(targets) + 1, dtype=np.int32)
+        np.cumsum(np.concatenate(counts), out=indptr[1:])
+        indices = np.concatenate(
+            [i for _, i, _ in self._chunks] + [t.astype(np.int32) for t in targets]
+        )
+        data = np.concatenate([d for _, _, d in self._chunks] + list(weights))
+        size = self.nodes + len(targets)
+        return csr_array((data, indices, indptr), shape=(size, size))
+
+    def node_of(self, ix: npt.ArrayLike, iy: npt.ArrayLike) -> IntArray:
         """Node of each fine cell ``(ix, iy)``; -1 where the cell is not passable."""
         ix, iy = np.asarray(ix, dtype=np.int64), np.asarray(iy, dtype=np.int64)
         k = self.k
-        part = self.part[iy + k, ix + k].astype(np.int64)
-        block = (iy // k) * self.bx_count + ix // k
-        result: npt.NDArray[np.int64] = np.where(part > 0, (part - 1) * self.blocks + block, -1)
+        return self._ids(iy // k, ix // k, self.part[iy + k, ix + k].astype(np.int64))
+
+    def block_of(self, nodes: npt.ArrayLike) -> IntArray:
+        """Block id ``by * bx_count + bx`` of each node (-1 for an unused id)."""
+        result: IntArray = self.node_block[np.asarray(nodes, dtype=np.int64)]
         return result
 
-    def block_of(self, nodes: npt.NDArray[np.int64]) -> npt.NDArray[np.int64]:
-        """Block id of each node."""
-        result: npt.NDArray[np.int64] = np.asarray(nodes, dtype=np.int64) % self.blocks
-        return result
-
-    def neighbours(self, node: int) -> npt.NDArray[np.int64]:
+    def neighbours(self, node: int) -> IntArray:
         """Nodes joined to ``node`` by an edge."""
-        row = self.target[node].reshape(-1)
-        result: npt.NDArray[np.int64] = row[row >= 0].astype(np.int64)
-        return result
+        chunk, local = divmod(int(node), self.chunk_size)
+        counts, indices, _ = self._chunks[chunk]
+        start = int(counts[:local].sum())
+        return indices[start : start + int(counts[local])].astype(np.int64)
 
     # -- updates --------------------------------------------------------------------------
 
@@ -143,7 +177,7 @@ class CoarseGraph:
         if windows is None:
             windows = [(slice(0, self.height), slice(0, self.width))]
         k = self.k
-        ranges = []
+        dirty = np.zeros((self.by_count, self.tiles), dtype=bool)
         for rows, cols in windows:
             by0, by1 = rows.start // k, -(-rows.stop // k)
             bx0, bx1 = cols.start // k, -(-cols.stop // k)
@@ -152,36 +186,57 @@ class CoarseGraph:
             fine = np.zeros(((by1 - by0) * k, (bx1 - bx0) * k), dtype=bool)
             src = passable[by0 * k : by1 * k, bx0 * k : bx1 * k]
             fine[: src.shape[0], : src.shape[1]] = src
-            parts = self._label(fine)
-            self.part[(by0 + 1) * k : (by1 + 1) * k, (bx0 + 1) * k : (bx1 + 1) * k] = parts
-            ranges.append((by0, by1, bx0, bx1))
-        if not ranges:
+            labels = self._label(fine)
+            self.part[(by0 + 1) * k : (by1 + 1) * k, (bx0 + 1) * k : (bx1 + 1) * k] = labels
+            dirty[by0:by1, bx0 // _CHUNK : -(-bx1 // _CHUNK)] = True
+        if not dirty.any():
             return
-        self._graph = None
-        most = int(max(self.part[(a + 1) * k : (b + 1) * k, (c + 1) * k : (d + 1) * k].max()
-                       for a, b, c, d in ranges))  # fmt: skip
-        if most > self.parts_max:
-            # Rare: a block with more pieces than any before; re-slot the whole graph.
-            self._allocate(most)
-            ranges = [(0, self.by_count, 0, self.bx_count)]
-        for by0, by1, bx0, bx1 in ranges:
-            self._centroids(by0, by1, bx0, bx1)
-        for by0, by1, bx0, bx1 in ranges:
-            # A block's out-edges depend on its neighbours' parts: redo one block around.
-            self._slots(
-                max(by0 - 1, 0), min(by1 + 1, self.by_count),
-                max(bx0 - 1, 0), min(bx1 + 1, self.bx_count),
-            )  # fmt: skip
+        renumbered = _rects(dirty)
+        if not all(self._number(rect) for rect in renumbered):
+            dirty[:] = True  # the id layout grew: renumber everything
+            renumbered = _rects(dirty)
+            for rect in renumbered:
+                self._number(rect)
+        for rect in renumbered:
+            self._shapes(rect)
+        # Edges into renumbered chunks start up to one block away: one chunk around.
+        ring = ndimage.binary_dilation(dirty, structure=np.ones((3, 3), dtype=bool))
+        for rect in _rects(ring):
+            self._edges(rect)
 
-    def _allocate(self, parts: int) -> None:
-        self.parts_max = parts
-        n = parts * self.blocks
+    def _chunk_rect(self, rect: Rect) -> Rect:
+        """Block columns of whole chunks: ``rect`` given in chunk columns."""
+        by0, by1, t0, t1 = rect
+        return by0, by1, t0 * _CHUNK, min(t1 * _CHUNK, self.bx_count)
+
+    def _layout(self, spare: int) -> None:
+        """Allocate the id space with ``spare`` ids per chunk for further parts (all empty)."""
+        self.spare = spare
+        self.chunk_size = _CHUNK + spare
+        n = self.nodes
+        self.node_block = np.full(n, -1, dtype=np.int64)
+        self.node_part = np.zeros(n, dtype=np.int64)
         self.centroid_x = np.full(n, np.nan)
         self.centroid_y = np.full(n, np.nan)
         #: Whether a node's part holds a passable 2 x 2 square, i.e. allows diagonal moves.
         self.thick = np.zeros(n, dtype=bool)
-        self.target = np.full((n, 8, parts), _NO_EDGE, dtype=np.int32)
-        self.weight = np.zeros((n, 8, parts), dtype=np.float64)
+        self.extra_id[:] = -1
+        empty = (np.zeros(self.chunk_size, dtype=np.int32), np.zeros(0, np.int32), np.zeros(0))
+        self._chunks: list[Chunk] = [empty] * (self.by_count * self.tiles)
+
+    def _first_ids(self, by: IntArray, bx: IntArray) -> IntArray:
+        chunk = by * self.tiles + bx // _CHUNK
+        result: IntArray = chunk * self.chunk_size + bx % _CHUNK
+        return result
+
+    def _ids(self, by: IntArray, bx: IntArray, part: IntArray) -> IntArray:
+        """Node ids of parts ``part`` of blocks ``(by, bx)``; -1 where ``part`` is 0."""
+        result = np.where(part == 1, self._first_ids(by, bx), -1)
+        extra = part >= 2
+        if extra.any():
+            block = by[extra] * self.bx_count + bx[extra]
+            result[extra] = self.extra_id[block, part[extra] - 2]
+        return result
 
     def _label(self, fine: npt.NDArray[np.bool_]) -> npt.NDArray[np.int16]:
         """Part numbers of a block-aligned window: 4-connected pieces of each block."""
@@ -203,132 +258,183 @@ class CoarseGraph:
             parts.reshape(rows, k, cols, k)[pby, :, pbx, :] = local.reshape(pby.size, k, k)
         return parts
 
-    def _centroids(self, by0: int, by1: int, bx0: int, bx1: int) -> None:
-        """Mean fine position ``(ix, iy)`` of the nodes of blocks ``[by0, by1) x [bx0, bx1)``."""
-        k, blocks, nbx = self.k, self.blocks, self.bx_count
-        by, bx = np.mgrid[by0:by1, bx0:bx1]
-        block = (by * nbx + bx).reshape(-1)
-        for p in range(self.parts_max):
-            self.centroid_x[p * blocks + block] = np.nan
-            self.centroid_y[p * blocks + block] = np.nan
-            self.thick[p * blocks + block] = False
-        window = self.part[(by0 + 1) * k : (by1 + 1) * k, (bx0 + 1) * k : (bx1 + 1) * k]
-        cells = window.reshape(by1 - by0, k, bx1 - bx0, k)
-        if k > 1:
-            # 2 x 2 squares of one part inside one block (never across a block side).
-            a, b = cells[:, :-1, :, :-1], cells[:, 1:, :, :-1]
-            c, d = cells[:, :-1, :, 1:], cells[:, 1:, :, 1:]
-            square = (a > 0) & (a == b) & (a == c) & (a == d)
-            sby, sy, sbx, sx = np.nonzero(square)
-            part = a[sby, sy, sbx, sx].astype(np.int64)
-            self.thick[(part - 1) * blocks + (by0 + sby) * nbx + bx0 + sbx] = True
-        full = (cells == 1).all(axis=(1, 3)).reshape(-1)
-        self.centroid_x[block[full]] = bx.reshape(-1)[full] * k + (k - 1) / 2
-        self.centroid_y[block[full]] = by.reshape(-1)[full] * k + (k - 1) / 2
-        pick = np.flatnonzero(~full & (cells > 0).any(axis=(1, 3)).reshape(-1))
-        if pick.size == 0:
-            return
-        pby, pbx = np.divmod(pick, bx1 - bx0)
-        part = cells[pby, :, pbx, :].reshape(pick.size, k * k).astype(np.int64)
-        oy, ox = np.divmod(np.arange(k * k), k)
-        iy = (by0 + pby)[:, None] * k + oy[None, :]
-        ix = (bx0 + pbx)[:, None] * k + ox[None, :]
-        used = part > 0
-        nodes = (part - 1) * blocks + block[pick][:, None]
-        nodes, ix, iy = nodes[used], ix[used], iy[used]
-        uniq, inverse, counts = np.unique(nodes, return_inverse=True, return_counts=True)
-        self.centroid_x[uniq] = np.bincount(inverse, weights=ix) / counts
-        self.centroid_y[uniq] = np.bincount(inverse, weights=iy) / counts
+    def _blocks(self, by0: int, by1: int, bx0: int, bx1: int) -> npt.NDArray[np.int16]:
+        """Parts of the blocks ``[by0, by1) x [bx0, bx1)``: ``(rows, k, cols, k)``."""
+        k = self.k
+        cut = self.part[(by0 + 1) * k : (by1 + 1) * k, (bx0 + 1) * k : (bx1 + 1) * k]
+        return cut.reshape(by1 - by0, k, bx1 - bx0, k)
 
-    def _slots(self, by0: int, by1: int, bx0: int, bx1: int) -> None:
-        """Rewrite the out-edges of every node of blocks ``[by0, by1) x [bx0, bx1)``."""
-        k, blocks, nbx = self.k, self.blocks, self.bx_count
-        nby_r, nbx_r = by1 - by0, bx1 - bx0
-        by, bx = np.mgrid[by0:by1, bx0:bx1]
-        block = by * nbx + bx
-        for p in range(self.parts_max):
-            self.target[p * blocks + block.reshape(-1)] = _NO_EDGE
+    def _number(self, rect: Rect) -> bool:
+        """Give ids to the parts of the chunks ``rect``; False if the layout must grow."""
+        by0, by1, bx0, bx1 = self._chunk_rect(rect)
+        most = self._blocks(by0, by1, bx0, bx1).max(axis=(1, 3)).astype(np.int64)
+        if int(most.max(initial=0)) > self.parts_max:
+            self.parts_max = int(most.max())
+            grown = np.full((self.blocks, self.parts_max - 1), -1, dtype=np.int64)
+            grown[:, : self.extra_id.shape[1]] = self.extra_id
+            self.extra_id = grown
+        rows, cols = most.shape
+        by = np.repeat(np.arange(by0, by1), cols)
+        bx = np.tile(np.arange(bx0, bx1), rows)
+        extra = np.maximum(most - 1, 0).reshape(-1)
+        chunk = by * self.tiles + bx // _CHUNK
+        # Blocks come chunk by chunk (row-major inside a chunk row), so ranks are cumsums.
+        per_chunk = np.bincount(chunk - chunk.min(), weights=extra).astype(np.int64)
+        if int(per_chunk.max(initial=0)) > self.spare:
+            self._layout(max(2 * self.spare, int(per_chunk.max())))
+            return False
+        chunks = np.unique(chunk)
+        ids = (chunks[:, None] * self.chunk_size + np.arange(self.chunk_size)[None, :]).reshape(-1)
+        self.node_block[ids] = -1
+        self.node_part[ids] = 0
+        block = by * self.bx_count + bx
+        self.extra_id[block] = -1
+        first = most.reshape(-1) >= 1
+        self.node_block[self._first_ids(by[first], bx[first])] = block[first]
+        self.node_part[self._first_ids(by[first], bx[first])] = 1
+        if extra.sum() == 0:
+            return True
+        # Rank of each further part within its chunk (blocks sorted by chunk, then column).
+        order = np.lexsort((bx, chunk))
+        e, c, b = extra[order], chunk[order], block[order]
+        owner = np.repeat(np.arange(e.size), e)
+        before = np.cumsum(e) - e
+        chunk_start = np.searchsorted(c, c, side="left")
+        rank_in_chunk = np.repeat(before - before[chunk_start], e) + (
+            np.arange(owner.size) - np.repeat(before, e)
+        )
+        part_index = np.arange(owner.size) - np.repeat(before, e)
+        new = c[owner] * self.chunk_size + _CHUNK + rank_in_chunk
+        self.extra_id[b[owner], part_index] = new
+        self.node_block[new] = b[owner]
+        self.node_part[new] = part_index + 2
+        return True
+
+    def _shapes(self, rect: Rect) -> None:
+        """Centroids (mean fine ``(ix, iy)``) and thickness of every node of chunks ``rect``."""
+        k = self.k
+        by0, by1, bx0, bx1 = self._chunk_rect(rect)
+        t0, t1 = rect[2], rect[3]
+        chunks = (np.arange(by0, by1)[:, None] * self.tiles + np.arange(t0, t1)[None, :]).ravel()
+        ids = (chunks[:, None] * self.chunk_size + np.arange(self.chunk_size)[None, :]).ravel()
+        self.centroid_x[ids] = np.nan
+        self.centroid_y[ids] = np.nan
+        self.thick[ids] = False
+        cells = self._blocks(by0, by1, bx0, bx1)  # (r, k, c, k)
+        r, _, c, _ = cells.shape
+        by = np.broadcast_to(np.arange(by0, by1)[:, None], (r, c)).astype(np.int64)
+        bx = np.broadcast_to(np.arange(bx0, bx1)[None, :], (r, c)).astype(np.int64)
+        full = (cells == 1).all(axis=(1, 3))
+        node = self._first_ids(by[full], bx[full])
+        self.centroid_x[node] = bx[full] * k + (k - 1) / 2
+        self.centroid_y[node] = by[full] * k + (k - 1) / 2
+        if k > 1:  # 2 x 2 squares of one part inside one block (never across a block side)
+            a, b = cells[:, :-1, :, :-1], cells[:, 1:, :, :-1]
+            cc, d = cells[:, :-1, :, 1:], cells[:, 1:, :, 1:]
+            square = (a > 0) & (a == b) & (a == cc) & (a == d)
+            sr, sy, sc, sx = np.nonzero(square)
+            part = a[sr, sy, sc, sx].astype(np.int64)
+            self.thick[self._ids(by[sr, sc], bx[sr, sc], part)] = True
+        pr, pc = np.nonzero(~full & (cells > 0).any(axis=(1, 3)))
+        if pr.size == 0:
+            return
+        part = cells[pr, :, pc, :].reshape(pr.size, k * k).astype(np.int64)
+        oy, ox = np.divmod(np.arange(k * k), k)
+        iy = by[pr, pc][:, None] * k + oy[None, :]
+        ix = bx[pr, pc][:, None] * k + ox[None, :]
+        used = part > 0
+        nodes = self._ids(
+            np.broadcast_to(by[pr, pc][:, None], part.shape)[used],
+            np.broadcast_to(bx[pr, pc][:, None], part.shape)[used],
+            part[used],
+        )
+        uniq, inverse, counts = np.unique(nodes, return_inverse=True, return_counts=True)
+        self.centroid_x[uniq] = np.bincount(inverse, weights=ix[used]) / counts
+        self.centroid_y[uniq] = np.bincount(inverse, weights=iy[used]) / counts
+
+    def _edges(self, rect: Rect) -> None:
+        """Rebuild the adjacency slices of the chunks ``rect``."""
+        k, cs = self.k, self.chunk_size
+        by0, by1, bx0, bx1 = self._chunk_rect(rect)
+        nrows, ncols = by1 - by0, bx1 - bx0
         part = self.part
         r_lo, r_hi = (by0 + 1) * k, (by1 + 1) * k
         c_lo, c_hi = (bx0 + 1) * k, (bx1 + 1) * k
+        by = np.broadcast_to(np.arange(by0, by1)[:, None], (nrows, ncols)).astype(np.int64)
+        bx = np.broadcast_to(np.arange(bx0, bx1)[None, :], (nrows, ncols)).astype(np.int64)
 
-        def column(col: int) -> npt.NDArray[np.int16]:  # (nby_r, k, nbx_r)
-            cut = part[r_lo:r_hi, c_lo + col : c_hi + col : k]
-            return cut.reshape(nby_r, k, nbx_r)
+        def column(col: int) -> npt.NDArray[np.int16]:  # (nrows, k, ncols)
+            return part[r_lo:r_hi, c_lo + col : c_hi + col : k].reshape(nrows, k, ncols)
 
-        def row(r: int) -> npt.NDArray[np.int16]:  # (nby_r, k, nbx_r)
+        def row(r: int) -> npt.NDArray[np.int16]:  # (nrows, k, ncols)
             cut = part[r_lo + r : r_hi + r : k, c_lo:c_hi]
-            return cut.reshape(nby_r, nbx_r, k).transpose(0, 2, 1)
+            return cut.reshape(nrows, ncols, k).transpose(0, 2, 1)
 
-        def cell(r: int, c: int) -> npt.NDArray[np.int16]:  # (nby_r, nbx_r)
+        def cell(r: int, c: int) -> npt.NDArray[np.int16]:  # (nrows, ncols)
             return part[r_lo + r : r_hi + r : k, c_lo + c : c_hi + c : k]
 
+        src: list[IntArray] = []
+        dst: list[IntArray] = []
+        diag: list[npt.NDArray[np.bool_]] = []
+
+        def add(
+            own: npt.NDArray[np.int16],
+            other: npt.NDArray[np.int16],
+            at: tuple[npt.NDArray[np.intp], ...],
+            step: tuple[int, int],
+            diagonal: bool,
+        ) -> None:
+            oby, obx = by[at], bx[at]
+            src.append(self._ids(oby, obx, own.astype(np.int64)))
+            dst.append(self._ids(oby + step[0], obx + step[1], other.astype(np.int64)))
+            diag.append(np.full(oby.size, diagonal))
+
         sides = (
-            (0, column(k - 1), column(k), 0, 1),  # east
-            (1, column(0), column(-1), 0, -1),  # west
-            (2, row(k - 1), row(k), 1, 0),  # north
-            (3, row(0), row(-1), -1, 0),  # south
+            (column(k - 1), column(k), 0, 1),  # east
+            (column(0), column(-1), 0, -1),  # west
+            (row(k - 1), row(k), 1, 0),  # north
+            (row(0), row(-1), -1, 0),  # south
         )
-        for direction, own, other, dby, dbx in sides:
+        for own, other, dby, dbx in sides:
             keep = _first_pairs(own, other)
-            iby, _, ibx = np.nonzero(keep)
-            self._write(direction, own[keep], block[iby, ibx],
-                        other[keep], block[iby, ibx] + dby * nbx + dbx)  # fmt: skip
+            ib, _, jb = np.nonzero(keep)
+            add(own[keep], other[keep], (ib, jb), (dby, dbx), False)
         corners = (  # own corner cell, the diagonal one, the two beside both
-            (4, (k - 1, k - 1), (k, k), (k - 1, k), (k, k - 1), 1, 1),  # north-east
-            (5, (0, 0), (-1, -1), (0, -1), (-1, 0), -1, -1),  # south-west
-            (6, (k - 1, 0), (k, -1), (k - 1, -1), (k, 0), 1, -1),  # north-west
-            (7, (0, k - 1), (-1, k), (0, k), (-1, k - 1), -1, 1),  # south-east
+            ((k - 1, k - 1), (k, k), (k - 1, k), (k, k - 1), 1, 1),  # north-east
+            ((0, 0), (-1, -1), (0, -1), (-1, 0), -1, -1),  # south-west
+            ((k - 1, 0), (k, -1), (k - 1, -1), (k, 0), 1, -1),  # north-west
+            ((0, k - 1), (-1, k), (0, k), (-1, k - 1), -1, 1),  # south-east
         )
-        for direction, a, b, c, d, dby, dbx in corners:
+        for a, b, c, d, dby, dbx in corners:
             own, other = cell(*a), cell(*b)
             keep = (own > 0) & (other > 0) & (cell(*c) > 0) & (cell(*d) > 0)
-            self._write(direction, own[keep], block[keep],
-                        other[keep], block[keep] + dby * nbx + dbx)  # fmt: skip
-
-    def _write(
-        self,
-        direction: int,
-        own_part: npt.NDArray[np.int16],
-        own_block: npt.NDArray[np.int64],
-        other_part: npt.NDArray[np.int16],
-        other_block: npt.NDArray[np.int64],
-    ) -> None:
-        src = (own_part.astype(np.int64) - 1) * self.blocks + own_block
-        dst = (other_part.astype(np.int64) - 1) * self.blocks + other_block
-        slot = other_part.astype(np.int64) - 1
-        self.target[src, direction, slot] = dst
-        dx = self.centroid_x[src] - self.centroid_x[dst]
-        dy = self.centroid_y[src] - self.centroid_y[dst]
-        # Diagonal edges cross a passable 2 x 2 corner; side edges move diagonally only if
-        # both parts can (see ``thick``).
-        diagonal = direction >= 4 or (self.thick[src] & self.thick[dst])
-        weight = self.resolution_m * fine_metric(dx, dy, diagonal)
+            add(own[keep], other[keep], np.nonzero(keep), (dby, dbx), True)
+        s, t = np.concatenate(src), np.concatenate(dst)
+        # Side edges move diagonally only if both parts can (see ``thick``).
+        diagonal = np.concatenate(diag) | (self.thick[s] & self.thick[t])
+        dx = self.centroid_x[s] - self.centroid_x[t]
+        dy = self.centroid_y[s] - self.centroid_y[t]
         # A zero weight would read as "no edge" in scipy's sparse graphs.
-        self.weight[src, direction, slot] = np.maximum(weight, 1e-9 * self.resolution_m)
+        weight = np.maximum(self.resolution_m * fine_metric(dx, dy, diagonal), 1e-9)
+        order = np.argsort(s, kind="stable")
+        s, t32, weight = s[order], t[order].astype(np.int32), weight[order]
+        chunks = (np.arange(by0, by1)[:, None] * self.tiles
+                  + np.arange(rect[2], rect[3])[None, :]).ravel()  # fmt: skip
+        lo = np.searchsorted(s, chunks * cs)
+        hi = np.searchsorted(s, (chunks + 1) * cs)
+        for chunk, a_, b_ in zip(chunks.tolist(), lo.tolist(), hi.tolist(), strict=True):
+            counts = np.bincount(s[a_:b_] - chunk * cs, minlength=cs).astype(np.int32)
+            self._chunks[chunk] = (counts, t32[a_:b_], weight[a_:b_])
 
-    def _compress(self) -> csr_array:
-        n = self.nodes
-        flat = self.target.reshape(n, -1)
-        present = flat >= 0
-        indptr = np.zeros(n + 1, dtype=np.int32)
-        np.cumsum(present.sum(axis=1), out=indptr[1:])
-        indices = flat[present]
-        data = self.weight.reshape(n, -1)[present]
-        return csr_array((data, indices, indptr), shape=(n, n))
 
-
-def fine_metric(
-    dx: npt.NDArray[np.floating[Any]] | npt.NDArray[np.integer[Any]],
-    dy: npt.NDArray[np.floating[Any]] | npt.NDArray[np.integer[Any]],
-    diagonal: npt.NDArray[np.bool_] | bool,
-) -> npt.NDArray[np.float64]:
-    """Length in cells of an offset on the fine grid: octile where diagonal moves are
-    possible, Manhattan where they are not (a part without a passable 2 x 2 square)."""
-    ax, ay = np.abs(dx), np.abs(dy)
-    octile = np.maximum(ax, ay) + (np.sqrt(2.0) - 1.0) * np.minimum(ax, ay)
-    result: npt.NDArray[np.float64] = np.where(diagonal, octile, ax + ay)
-    return result
+def _rects(mask: npt.NDArray[np.bool_]) -> list[Rect]:
+    """Bounding boxes ``(r0, r1, c0, c1)`` of the 8-connected groups of ``mask``."""
+    labels, _ = ndimage.label(mask, structure=np.ones((3, 3), dtype=bool))
+    return [
+        (box[0].start, box[0].stop, box[1].start, box[1].stop)
+        for box in ndimage.find_objects(labels)
+        if box is not None
+    ]
 
 
 def _first_pairs(a: npt.NDArray[np.int16], b: npt.NDArray[np.int16]) -> npt.NDArray[np.bool_]:

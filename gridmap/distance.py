@@ -16,7 +16,6 @@ from collections.abc import Sequence
 
 import numpy as np
 import numpy.typing as npt
-from scipy.sparse import csr_array
 from scipy.sparse.csgraph import dijkstra
 
 from gridmap.coarse import CoarseGraph, fine_metric
@@ -59,13 +58,13 @@ class DistanceFields:
             weights.append(self._segment_m(candidates, start))
         self.distances: npt.NDArray[np.float64]
         self.predecessors: npt.NDArray[np.int32]
+        self._graph = coarse.with_rows(rows, weights)
         if not self.starts:
             self.distances = np.zeros((0, n))
             self.predecessors = np.zeros((0, n), dtype=np.int32)
             return
-        graph = _with_sources(coarse.graph, rows, weights)
         distances, predecessors = dijkstra(
-            graph,
+            self._graph,
             directed=True,
             indices=np.arange(n, n + len(self.starts)),
             return_predecessors=True,
@@ -109,10 +108,7 @@ class DistanceFields:
         gx, gy = cells[:, 0], cells[:, 1]
         node = coarse.node_of(gx, gy)
         ok = node >= 0
-        # Candidates: the goal's node and every neighbour of it (-1 padding).
-        cand = np.full((count, 1 + coarse.target[0].size), -1, dtype=np.int64)
-        cand[ok, 0] = node[ok]
-        cand[ok, 1:] = coarse.target[node[ok]].reshape(int(ok.sum()), cand.shape[1] - 1)
+        cand = self._candidates_of(node)
         present = cand >= 0
         safe = np.where(present, cand, 0)
         res = coarse.resolution_m
@@ -136,6 +132,20 @@ class DistanceFields:
                 costs[row, closer] = direct[closer]
         return costs, best
 
+    def _candidates_of(self, node: npt.NDArray[np.int64]) -> npt.NDArray[np.int64]:
+        """Per goal node: itself, then its neighbours, padded with -1 (a row of -1 for -1)."""
+        indptr, indices = self._graph.indptr, self._graph.indices
+        ok = node >= 0
+        safe = np.where(ok, node, 0)
+        degree = np.where(ok, indptr[safe + 1] - indptr[safe], 0)
+        width = 1 + int(degree.max(initial=0))
+        cand = np.full((node.size, width), -1, dtype=np.int64)
+        cand[ok, 0] = node[ok]
+        row = np.repeat(np.arange(node.size), degree)
+        col = np.arange(row.size) - np.repeat(np.cumsum(degree) - degree, degree)
+        cand[row, 1 + col] = indices[np.repeat(indptr[safe], degree) + col]
+        return cand
+
     def _segment_m(
         self, nodes: npt.NDArray[np.int64], start: tuple[int, int] | None
     ) -> npt.NDArray[np.float64]:
@@ -157,18 +167,3 @@ class DistanceFields:
                 f"cell {cell} is off the {self.coarse.width} x {self.coarse.height} grid"
             )
         return ix, iy
-
-
-def _with_sources(
-    graph: csr_array,
-    rows: list[npt.NDArray[np.int64]],
-    weights: list[npt.NDArray[np.float64]],
-) -> csr_array:
-    """``graph`` with one extra row per start (out-edges only), as a square CSR matrix."""
-    n = graph.shape[0]
-    size = n + len(rows)
-    counts = np.array([r.size for r in rows], dtype=np.int32)
-    indptr = np.concatenate([graph.indptr, graph.indptr[-1] + np.cumsum(counts, dtype=np.int32)])
-    indices = np.concatenate([graph.indices, *(r.astype(np.int32) for r in rows)])
-    data = np.concatenate([graph.data, *weights])
-    return csr_array((data, indices, indptr), shape=(size, size))

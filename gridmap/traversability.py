@@ -131,8 +131,8 @@ class Traversability:
             self._passable[rows, cols] = fresh[
                 rows.start - r0 : rows.stop - r0, cols.start - c0 : cols.stop - c0
             ]
-        if windows:
-            np.copyto(self._cells, cells)
+        for rows, cols in windows:  # every changed cell lies in a window
+            self._cells[rows, cols] = cells[rows, cols]
         return windows
 
     def _windows(self, changed: npt.NDArray[np.bool_]) -> list[tuple[slice, slice]]:

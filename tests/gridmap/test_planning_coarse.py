@@ -105,10 +105,11 @@ def test_traversability_updates_equal_a_full_recompute(seed: int, size: tuple[in
 
 
 def _edges(graph: CoarseGraph) -> list[tuple[int, int, int, int, float]]:
+    """Every edge as (block, part) -> (block, part) with its weight, whatever the ids."""
     coo = graph.graph.tocoo()
-    b = graph.blocks
+    block, part = graph.node_block, graph.node_part
     return sorted(
-        (int(r) // b, int(r) % b, int(c) // b, int(c) % b, round(float(w), 9))
+        (int(block[r]), int(part[r]), int(block[c]), int(part[c]), round(float(w), 9))
         for r, c, w in zip(coo.row, coo.col, coo.data, strict=True)
     )
 
