@@ -34,7 +34,7 @@ from coordinator.allocation import ALLOCATORS
 from coordinator.services.exploration import RunResult
 from experiments.errors import ExperimentError
 from sims.errors import SimError
-from sims.fleet import ExploreScenario
+from sims.fleet import ExploreScenario, FleetStoppedError
 from sims.worlds import DEFAULT_WORLD
 
 #: User errors of the simulation commands (exit 2, no traceback).
@@ -135,6 +135,7 @@ def _scenario(args: argparse.Namespace, argv: Sequence[str]) -> ExploreScenario:
 
 
 def _run_explore(args: argparse.Namespace, argv: Sequence[str]) -> int:
+    stop = stop_on_signals()
     from rich.progress import BarColumn, Progress, TextColumn, TimeElapsedColumn
 
     from experiments.plots.explore import draw_map
@@ -144,7 +145,6 @@ def _run_explore(args: argparse.Namespace, argv: Sequence[str]) -> int:
     check_out_dir(args.out)
     if args.save_map is not None:
         check_out_dir(Path(args.save_map).parent)
-    stop = stop_on_signals()
     with Progress(
         TextColumn("exploring"),
         BarColumn(),
@@ -157,7 +157,13 @@ def _run_explore(args: argparse.Namespace, argv: Sequence[str]) -> int:
         def progress(coverage: float, iterations: int) -> None:
             bar.update(task, completed=100.0 * coverage, it=iterations)
 
-        run = explore(scenario, processes=args.processes, progress=progress, stop=stop)
+        try:
+            run = explore(scenario, processes=args.processes, progress=progress, stop=stop)
+        except FleetStoppedError as exc:
+            if not stop.by_signal:
+                raise
+            print(f"tandem-sim: stopped by {stop.name}: {exc}; nothing to write", file=sys.stderr)
+            return stop.exit_code
     summary = run.summary()
     summary["stopped"] = _stopped_by(run.result, scenario, stop)
     summary_path = args.out / "summary.json"

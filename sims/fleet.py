@@ -52,6 +52,10 @@ class FleetError(SimError):
     """A fleet run could not start or did not finish."""
 
 
+class FleetStoppedError(FleetError):
+    """The run was stopped (by a signal, say) before the coordinator had a result to give."""
+
+
 @dataclass(frozen=True, slots=True, kw_only=True)
 class ExploreScenario:
     """One exploration run: the world, the fleet and every parameter that shapes it."""
@@ -318,6 +322,8 @@ def run_processes(
                     proc.kill()
                     proc.wait()
         if not result_path.exists():
+            if stop is not None and stop.is_set():
+                raise FleetStoppedError("stopped before the coordinator had a result to write")
             raise FleetError(f"the coordinator exited with {code} and wrote no result")
         return load_result(result_path)
 

@@ -50,8 +50,8 @@ def draw_map(result: RunResult, summary: dict[str, Any], path: Path) -> Path:
         colour = agent_colour(index)
         width = 1.0 + 3.0 * (count - 1 - index) / max(count - 1, 1)
         label = record.agent_id
-        if record.path:
-            line = np.concatenate(record.path)
+        line = np.concatenate(record.path) if record.path else np.zeros((0, 2))
+        if line.size:
             (drawn,) = ax.plot(line[:, 0], line[:, 1], lw=width, color=colour, label=label)
             ax.plot(*line[-1], marker="s", ms=6, mec="k", color=colour, ls="")
             if index < _MAX_LEGEND_AGENTS:

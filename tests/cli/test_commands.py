@@ -114,6 +114,33 @@ def test_bad_config_key_is_a_user_error(tmp_path: Path, capsys: pytest.CaptureFi
     assert "ugv_count" in capsys.readouterr().err
 
 
+def test_map_picture_of_an_agent_that_never_moved(tmp_path: Path) -> None:
+    """map.png is drawn when an agent reported only empty paths (stopped before moving)."""
+    from collections import Counter
+
+    from coordinator.services.exploration import AgentRecord, RunResult
+    from experiments.plots.explore import draw_map
+    from protocol.grid import GridGeometry
+
+    geometry = GridGeometry(width=20, height=10, resolution_m=0.1)
+    record = AgentRecord(agent_id="ugv1", start_xy=(0.5, 0.5))
+    record.path.append(np.zeros((0, 2), dtype=np.float32))
+    result = RunResult(
+        completed=False,
+        iterations=0,
+        agents={"ugv1": record},
+        cells=np.full((10, 20), -1, dtype=np.int8),
+        geometry=geometry,
+        iteration_times_s=[],
+        allocation_times_s=[],
+        rejected=Counter(),
+        wall_time_s=0.0,
+        frontier_cells=np.zeros((0, 2), dtype=np.int64),
+    )
+    summary = {"world": "w", "iterations": 0, "total_distance_m": 0.0, "coverage": {"floor": 0}}
+    assert draw_map(result, summary, tmp_path / "map.png").stat().st_size > 0
+
+
 def test_save_map_writes_a_map_that_reads_back_as_the_run_map(tmp_path: Path) -> None:
     """--save-map PREFIX writes map_server YAML + PGM equal to the merged map."""
     world = write_two_rooms(tmp_path)
@@ -177,8 +204,16 @@ def test_sigint_ends_explore_with_a_partial_summary(tmp_path: Path) -> None:
     assert b"Traceback" not in err
 
 
-def test_sigterm_to_a_process_fleet_ends_every_process(tmp_path: Path) -> None:
-    """SIGTERM to explore --processes: every child ends, a partial summary is written."""
+def _children(pid: int) -> list[int]:
+    """Linux: the child processes of ``pid``."""
+    path = Path(f"/proc/{pid}/task/{pid}/children")
+    return [int(c) for c in path.read_text().split()] if path.exists() else []
+
+
+@pytest.mark.parametrize("delay_s", [0.0, 6.0])
+def test_sigterm_to_a_process_fleet_ends_every_process(tmp_path: Path, delay_s: float) -> None:
+    """SIGTERM to explore --processes, early (joining) or mid-run: exit 143, no traceback,
+    no surviving process, and a partial summary whenever the coordinator had one."""
     out = tmp_path / "out"
     proc = subprocess.Popen(
         [
@@ -190,11 +225,15 @@ def test_sigterm_to_a_process_fleet_ends_every_process(tmp_path: Path) -> None:
         stderr=subprocess.PIPE,
         start_new_session=True,
     )
-    time.sleep(8.0)
+    deadline = time.monotonic() + 60.0
+    while len(_children(proc.pid)) < 3 and time.monotonic() < deadline:
+        time.sleep(0.05)  # the launcher has spawned its coordinator and agents
+    time.sleep(delay_s)
     assert proc.poll() is None, "the run ended before the signal could test anything"
     proc.send_signal(signal.SIGTERM)
     _, err = proc.communicate(timeout=60)
     assert proc.returncode == 143, err.decode()
+    assert b"Traceback" not in err
     deadline = time.monotonic() + 10.0
     while time.monotonic() < deadline:
         try:
@@ -204,7 +243,10 @@ def test_sigterm_to_a_process_fleet_ends_every_process(tmp_path: Path) -> None:
         time.sleep(0.1)
     else:
         pytest.fail("processes of the fleet survived SIGTERM")
-    assert json.loads((out / "summary.json").read_text())["stopped"] == "signal"
+    if (out / "summary.json").exists():
+        assert json.loads((out / "summary.json").read_text())["stopped"] == "signal"
+    else:
+        assert b"nothing to write" in err
 
 
 @pytest.mark.parametrize(("signum", "code"), [(signal.SIGINT, 130), (signal.SIGTERM, 143)])
