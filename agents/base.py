@@ -1,15 +1,32 @@
 """What every vehicle agent shares: its config, its owner loop, status and the handshake.
 
-An agent is one vehicle, one owner loop, one bus session. It announces itself "ready"
-(repeatedly: a put made before the coordinator's subscriber is known is dropped) until it
-is given work, serves until the coordinator's status says "done" (or it is stopped), and
-says "done" itself on the way out. What the work is (exploration assignments, inspection
-routes) is the subclass's business: it wires its own streams in :meth:`VehicleAgent._wire`
-and does slow work in :meth:`VehicleAgent._tick`, never in a handler.
+An agent is one vehicle, one owner loop, one bus session. It publishes its status every
+``status_period_s`` for as long as it runs: "ready" whenever it has no work pending, so a
+coordinator that dropped it (a hung process past its lease, a partition) or a restarted
+coordinator sees it ready again and plans for it (a put made before the coordinator's
+subscriber is known is dropped, so once is never enough). The status carries the join
+handshake: the world fingerprint, the session id, the last iteration executed and the
+last map delta published. A coordinator that refuses the process (another world, the id
+taken by another live process) says so on its status stream, in order with its run state,
+and the agent leaves with :class:`~agents.errors.AgentRefusedError`.
+
+The agent watches the coordinator's liveliness token: when it goes, the agent logs it
+once, holds position (drops the order it had not started), keeps its map and state and
+goes on announcing "ready"; if no coordinator is back within ``coordinator_timeout_s`` it
+leaves with :class:`~agents.errors.CoordinatorLostError`. Control messages can be lost in
+a partition, so when a coordinator (re)appears, and every ``idle_query_s`` while idle, the
+agent reads the run state by a query on the coordinator's status key: a "done" it missed
+ends the agent as the broadcast would have.
+
+It serves until the run is done (or it is stopped), and says "done" itself on the way out.
+What the work is (exploration assignments, inspection routes) is the subclass's business:
+it wires its own streams in :meth:`VehicleAgent._wire` and does slow work in
+:meth:`VehicleAgent._tick`, never in a handler.
 """
 
 from __future__ import annotations
 
+import logging
 import math
 import threading
 import time
@@ -18,14 +35,24 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from agents.backend import VehicleBackend
-from agents.errors import AgentConfigError
+from agents.errors import AgentConfigError, AgentRefusedError, CoordinatorLostError
 from gridmap.errors import GridMapError
 from protocol import codec, keys
 from protocol.config import load_config
-from protocol.errors import ProtocolError
+from protocol.errors import ProtocolError, UnknownMessageError
 from protocol.loop import Clock, OwnerLoop
-from protocol.messages import AGENT_KINDS, AgentKind, AgentState, AgentStatus, CoordStatus
+from protocol.messages import (
+    AGENT_KINDS,
+    AgentKind,
+    AgentState,
+    AgentStatus,
+    CoordStatus,
+    Message,
+    Refusal,
+)
 from protocol.port import BusPort
+
+log = logging.getLogger(__name__)
 
 #: How long one turn of the agent's loop waits for a message.
 TURN_S = 0.02
@@ -44,18 +71,32 @@ class AgentConfig:
     map_wait_s: float = 2.0
     query_timeout_s: float = 2.0
     epoch: int = 0
+    #: Fingerprint of the world map this agent runs on ('' = not checked); see
+    #: :func:`gridmap.fingerprint.map_fingerprint`.
+    world_id: str = ""
+    #: How long a lost coordinator is waited for (holding position) before the agent leaves.
+    coordinator_timeout_s: float = 60.0
+    #: While idle this long, the agent re-reads the coordinator's run state by a query.
+    idle_query_s: float = 2.0
 
     def __post_init__(self) -> None:
         keys.check_chunk(self.agent_id, "agent_id")
         keys.check_chunk(self.fleet, "fleet")
         if self.kind not in AGENT_KINDS:
             raise AgentConfigError(f"kind must be one of {AGENT_KINDS}, got {self.kind!r}")
+        if len(self.world_id) > 64 or not all(c in "0123456789abcdef" for c in self.world_id):
+            raise AgentConfigError(
+                f"world_id must be a lowercase hex fingerprint of at most 64 digits ('' = not "
+                f"checked), got {self.world_id!r}"
+            )
         for name in (
             "horizon_m",
             "sense_step_m",
             "status_period_s",
             "map_wait_s",
             "query_timeout_s",
+            "coordinator_timeout_s",
+            "idle_query_s",
         ):
             value = getattr(self, name)
             if not (math.isfinite(value) and value > 0):
@@ -97,39 +138,130 @@ class VehicleAgent:
             bus, name=config.agent_id, rejects=(ProtocolError, GridMapError), clock=clock
         )
         self.stats = AgentStats(rejected=self.loop.rejected)
-        #: Set once work arrived: the agent stops announcing "ready".
+        #: Set once work arrived.
         self.engaged = False
         self.done = False
+        #: The coordinator's refusal of this process, once it came.
+        self.refusal: Refusal | None = None
         self._k_status = keys.agent_key(config.fleet, config.agent_id, "status")
+        self._k_coord_status = keys.coord_key(config.fleet, "status")
+        #: When the coordinator's token went (None: present, or never seen).
+        self._coord_lost_at: float | None = None
+        self._coord_seen = False
+        self._query_due = False
+        self._last_work_at = 0.0
+        self._last_query_at = -math.inf
 
     def key(self, stream: keys.Stream) -> str:
         """The key of one of this agent's own streams."""
         return keys.agent_key(self.config.fleet, self.config.agent_id, stream)
 
     def run(self, stop: threading.Event | None = None) -> AgentStats:
-        """Serve until the coordinator says the run is done (or ``stop`` is set)."""
+        """Serve until the coordinator says the run is done (or ``stop`` is set).
+
+        Raises:
+            AgentRefusedError: the coordinator refused this process; the message says why.
+            CoordinatorLostError: the coordinator went and did not come back in time.
+        """
+        fleet = self.config.fleet
         self._wire()
-        self.loop.subscribe(keys.coord_key(self.config.fleet, "status"), self._take_coord_status)
+        self.loop.subscribe(self._k_coord_status, self._take_coord_status)
+        self.loop.watch(
+            keys.alive_pattern(fleet, "coordinator"),
+            on_join=self._coordinator_joined,
+            on_drop=self._coordinator_left,
+        )
         self.bus.publisher(self._k_status, "control")
         # Last, so that whoever sees this agent appear can already reach all it listens on.
-        self.bus.declare_token(
-            keys.alive_key(self.config.fleet, "agent", self.config.agent_id, self.bus.zid)
-        )
+        self.bus.declare_token(keys.alive_key(fleet, "agent", self.config.agent_id, self.bus.zid))
         self._start()
+        self._last_work_at = self.loop.clock()
         last_status = -math.inf
         while not self.done and not (stop is not None and stop.is_set()):
             now = self.loop.clock()
-            if not self.engaged and now - last_status >= self.config.status_period_s:
-                self.publish_status("ready")
+            if now - last_status >= self.config.status_period_s:
+                self.publish_status("moving" if self._busy() else "ready")
                 last_status = now
             self.loop.step(TURN_S)
-            self._tick()
+            self._watch_coordinator()
+            if not self.done:
+                self._tick()
+        if self.refusal is not None:
+            raise AgentRefusedError(
+                f"{self.config.agent_id}: the coordinator refused this agent: {self.refusal.detail}"
+            )
         self.publish_status("done")
         return self.stats
 
     def _take_coord_status(self, key: str, payload: bytes) -> None:
-        if codec.decode(payload, CoordStatus).state == "done":
+        # One stream for the run state and refusals: Zenoh keeps one key's samples in order,
+        # not samples of two keys, so a refusal is never overtaken by the "done" after it.
+        message: Message = codec.decode(payload)
+        if isinstance(message, Refusal):
+            self._take_refusal(message)
+        elif not isinstance(message, CoordStatus):
+            raise UnknownMessageError(f"a {type(message).__name__} on {key}")
+        elif message.state == "done":
             self.done = True
+
+    def _take_refusal(self, refusal: Refusal) -> None:
+        if refusal.agent_id != self.config.agent_id:
+            return  # another agent's
+        if refusal.epoch != self.config.epoch or refusal.zid not in ("", self.bus.zid):
+            return  # another process with this id was refused, not this one
+        log.error("%s: refused by the coordinator: %s", self.config.agent_id, refusal.detail)
+        self.refusal = refusal
+        self.done = True
+
+    # -- the coordinator's presence -------------------------------------------------------
+
+    def _coordinator_joined(self, ident: str) -> None:
+        if self._coord_lost_at is not None:
+            log.warning(
+                "%s: a coordinator is back after %.1f s; re-reading the run state",
+                self.config.agent_id,
+                self.loop.clock() - self._coord_lost_at,
+            )
+        self._coord_lost_at = None
+        self._coord_seen = True
+        self._query_due = True
+
+    def _coordinator_left(self, ident: str) -> None:
+        self._coord_lost_at = self.loop.clock()
+        log.warning(
+            "%s: lost the coordinator; holding position with map and state kept, waiting up "
+            "to %.0f s for it to come back",
+            self.config.agent_id,
+            self.config.coordinator_timeout_s,
+        )
+        self._hold()
+
+    def _watch_coordinator(self) -> None:
+        """Leave after the coordinator's deadline; re-read its state when due."""
+        now = self.loop.clock()
+        lost_at = self._coord_lost_at
+        if lost_at is not None and now - lost_at > self.config.coordinator_timeout_s:
+            raise CoordinatorLostError(
+                f"{self.config.agent_id}: no coordinator for "
+                f"{self.config.coordinator_timeout_s:.0f} s (coordinator_timeout_s): leaving"
+            )
+        if not self.loop.presence.alive(keys.COORD_ID):
+            return  # nobody to ask: asked when a coordinator (re)appears
+        idle = not self._busy() and now - self._last_work_at >= self.config.idle_query_s
+        if self._query_due or (idle and now - self._last_query_at >= self.config.idle_query_s):
+            self._query_due = False
+            self._last_query_at = now
+            # Without blocking: the coordinator may be querying this agent at the same time.
+            self.loop.ask(
+                self._k_coord_status,
+                self._take_coord_status,
+                timeout_s=self.config.query_timeout_s,
+            )
+
+    def worked(self) -> None:
+        """Note that work arrived (a subclass calls it): the agent is not idle."""
+        self.engaged = True
+        self._last_work_at = self.loop.clock()
 
     def publish_status(self, state: AgentState) -> None:
         """Publish this agent's status at its current pose."""
@@ -143,6 +275,9 @@ class VehicleAgent:
             x_m=pose.x_m,
             y_m=pose.y_m,
             last_map_seq=self._last_map_seq(),
+            last_iteration=self._last_iteration(),
+            world_id=self.config.world_id,
+            zid=self.bus.zid,
         )
         self.bus.put(self._k_status, codec.encode(status), "control")
 
@@ -160,3 +295,14 @@ class VehicleAgent:
     def _last_map_seq(self) -> int:
         """Seq of the last map delta this agent published (-1: it publishes none)."""
         return -1
+
+    def _last_iteration(self) -> int:
+        """The last iteration this agent executed (-1: none, or it has no iterations)."""
+        return -1
+
+    def _busy(self) -> bool:
+        """Whether work is pending (the status then says "moving", not "ready")."""
+        return False
+
+    def _hold(self) -> None:
+        """The coordinator is gone: drop work not yet started, keep map and state."""

@@ -9,3 +9,11 @@ class AgentError(Exception):
 
 class AgentConfigError(AgentError):
     """An agent's configuration is invalid."""
+
+
+class AgentRefusedError(AgentError):
+    """The coordinator refused this agent process (another world, or its id is taken)."""
+
+
+class CoordinatorLostError(AgentError):
+    """The coordinator went away and did not come back within the agent's deadline."""

@@ -6,6 +6,13 @@ for its radius, drives it for at most ``horizon_m`` sensing every ``sense_step_m
 publishes the cells it observed as one map delta and reports. Everything arrives through
 the owner loop (:class:`~protocol.loop.OwnerLoop`); handlers only decode and record, the
 drive happens in :meth:`ExplorerAgent._tick`.
+
+An order is executed once: a coordinator re-sends an order whose report it misses while
+the agent says "ready" (the first copy may have been put before the agent's subscriber was
+known, e.g. right after a reconnect), and the copy of an order already executed or pending
+is ignored. When the coordinator goes, the order not yet started is dropped (hold
+position); the map and the odometry stay, so a coordinator that comes back, or a new one,
+rebuilds its map from this agent's snapshot and continues after its last iteration.
 """
 
 from __future__ import annotations
@@ -54,6 +61,7 @@ class ExplorerAgent(VehicleAgent):
         self.coord_map = MapReplica(self.geometry, gaps="resync")
         self._pending: Assignment | None = None
         self._pending_since = 0.0
+        self._last_executed = -1
         self._k_map = self.key("map")
         self._k_report = self.key("report")
         self._k_pose = self.key("pose")
@@ -79,13 +87,33 @@ class ExplorerAgent(VehicleAgent):
     def _last_map_seq(self) -> int:
         return self._writer.seq
 
+    def _last_iteration(self) -> int:
+        return self._last_executed
+
+    def _busy(self) -> bool:
+        return self._pending is not None
+
+    def _hold(self) -> None:
+        if self._pending is not None:
+            log.info(
+                "%s: dropping the order of iteration %d (its coordinator is gone)",
+                self.config.agent_id,
+                self._pending.iteration,
+            )
+        self._pending = None
+
     # -- handlers -------------------------------------------------------------------------
 
     def _take_assignment(self, key: str, payload: bytes) -> None:
         assignment = codec.decode(payload, Assignment)
         if assignment.agent_id != self.config.agent_id:
             raise ProtocolError(f"assignment for {assignment.agent_id} on my key")
-        self.engaged = True
+        pending = self._pending
+        if assignment.iteration == self._last_executed or (
+            pending is not None and pending.iteration == assignment.iteration
+        ):
+            return  # a re-sent copy of an order already executed or pending
+        self.worked()
         self._pending = assignment
         self._pending_since = self.loop.clock()
 
@@ -163,6 +191,8 @@ class ExplorerAgent(VehicleAgent):
         travelled = poses[-1].travelled_m if poses else 0.0
         self.stats.distance_m += travelled
         self.stats.iterations += 1
+        self._last_executed = assignment.iteration
+        self.worked()  # idle from now on
         self._publish_delta(end.t_s)
         pose = Pose(
             agent_id=self.config.agent_id,

@@ -50,8 +50,11 @@ class InspectionAgent(VehicleAgent):
         route = codec.decode(payload, Route)
         if route.agent_id != self.config.agent_id:
             raise ProtocolError(f"route for {route.agent_id} on my key")
-        self.engaged = True
+        self.worked()
         self._routes.append(route)
+
+    def _busy(self) -> bool:
+        return bool(self._routes)
 
     def _tick(self) -> None:
         while self._routes:

@@ -6,9 +6,8 @@ Layout, one chunk per id so single-chunk wildcards (``*``) select a set of agent
     tandem/<fleet>/agent/<id>/route             inspection: the route the agent is to follow
     tandem/<fleet>/agent/<id>/inspection-report inspection: what the agent did with it
     tandem/<fleet>/agent/<id>/map/resync        queryable: an agent's full own map
-    tandem/<fleet>/agent/<id>/refusal           the coordinator will not plan for a process
     tandem/<fleet>/coord/<topic>                coordinator topics (map, status, ...)
-    tandem/<fleet>/coord/status                 also a queryable: the run state now
+    tandem/<fleet>/coord/status                 run state and refusals; a queryable too
     tandem/<fleet>/alive/<role>/<id>/<zid>      liveliness tokens
 """
 
@@ -30,14 +29,11 @@ STREAMS: Final = (
     "track",
     "route",
     "inspection-report",
-    "refusal",
 )
 ROLES: Final = ("agent", "coordinator", "router")
 #: The id a coordinator uses for its liveliness token and its map broadcasts.
 COORD_ID: Final = "coord"
-Stream = Literal[
-    "pose", "map", "status", "assign", "report", "track", "route", "inspection-report", "refusal"
-]
+Stream = Literal["pose", "map", "status", "assign", "report", "track", "route", "inspection-report"]
 Role = Literal["agent", "coordinator", "router"]
 
 CHUNK_PATTERN: Final = re.compile(r"[A-Za-z0-9_\-]{1,64}")

@@ -11,6 +11,7 @@ and reads time from an injected clock.
 from __future__ import annotations
 
 import logging
+import threading
 import time
 from collections import Counter
 from collections.abc import Callable, Container
@@ -107,6 +108,8 @@ class OwnerLoop:
         self._samples: dict[str, SampleHandler] = {}
         self._queries: dict[str, QueryHandler] = {}
         self._watches: dict[str, tuple[PresenceHandler | None, PresenceHandler | None]] = {}
+        self._asking: set[str] = set()
+        self._asking_lock = threading.Lock()
 
     # -- wiring ---------------------------------------------------------------------------
 
@@ -143,6 +146,47 @@ class OwnerLoop:
         tag = self._tag("alive", key_expr, self._watches)
         self._watches[tag] = (on_join, on_drop)
         self.bus.watch_liveliness(key_expr, self.inbox, tag)
+
+    def ask(
+        self,
+        selector: str,
+        handler: SampleHandler,
+        *,
+        timeout_s: float,
+        payload: bytes | None = None,
+    ) -> bool:
+        """Query ``selector`` without blocking the owner: each reply reaches ``handler``.
+
+        The query runs on a short-lived thread and its replies come back through the inbox
+        as samples, so the owner keeps answering its own queryables meanwhile: two owners
+        that query each other synchronously would each wait for the other until a timeout.
+        One query per selector is in flight at a time; returns False (and asks nothing)
+        while one is. A failed query is logged and delivers nothing.
+        """
+        tag = f"reply:{selector}"
+        with self._asking_lock:
+            if selector in self._asking:
+                return False
+            self._asking.add(selector)
+        self._samples[tag] = handler
+
+        def run() -> None:
+            try:
+                for reply in self.bus.query(selector, payload=payload, timeout_s=timeout_s):
+                    self.inbox.push(Envelope(tag, "sample", selector, reply))
+            except BusError as exc:  # the link is down: the owner asks again when due
+                log.info("%s: query %s failed: %s", self.name, selector, exc)
+            finally:
+                with self._asking_lock:
+                    self._asking.discard(selector)
+
+        threading.Thread(target=run, name=f"{self.name}-ask", daemon=True).start()
+        return True
+
+    def asking(self) -> bool:
+        """Whether a query started by :meth:`ask` is still in flight."""
+        with self._asking_lock:
+            return bool(self._asking)
 
     # -- handling -------------------------------------------------------------------------
 

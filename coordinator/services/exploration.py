@@ -3,8 +3,20 @@
 Sync mode (DESIGN.md "Iteration semantics"): each iteration broadcasts the fused map,
 assigns goals, then waits for every live agent's report (with a deadline) and for the map
 deltas the reports announce. Agents that vanish (liveliness) are dropped from the wait and
-their goals go back to the pool; an agent that comes back (a new session and epoch) is
-included from the next iteration on, and what it mapped before stays in the map.
+their goals go back to the pool; an agent that comes back (the same process after a hang or
+a partition, or a restart with a new epoch) is planned for again as soon as its status
+says "ready", and what it mapped before stays in the map.
+
+The join handshake is the agents' status (:mod:`coordinator.services.admission`): an agent
+on another world, or a second live process with a taken id, is refused and told so.
+
+Recovery (DESIGN.md "Bus"): when no agent is live (a router restart cuts everyone off) the
+coordinator waits up to ``partition_timeout_s`` for them to return instead of stopping. A
+coordinator restarted mid-run rebuilds the fused map from the agents' snapshots (resync
+queries) and continues after the last iteration the agents executed. An order whose report
+does not come while its agent says "ready" is sent again (a put made before the agent's
+subscriber is known is lost, e.g. right after a reconnect). The run state answers queries
+on the status key, so an agent that missed a broadcast reads it again.
 """
 
 from __future__ import annotations
@@ -18,29 +30,61 @@ from collections import Counter
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import Final
 
 import numpy as np
 import numpy.typing as npt
 
 from coordinator.allocation import Allocator
 from coordinator.errors import CoordinatorError
-from coordinator.exploration import ExplorationConfig, IterationPlan, RobotState, plan_iteration
+from coordinator.exploration import (
+    ExplorationConfig,
+    IterationPlan,
+    RobotState,
+    make_planner,
+    plan_iteration,
+)
+from coordinator.services.admission import Admission, AgentRecord
 from gridmap.errors import GridMapError
 from gridmap.replica import MapReplica, MapWriter
 from protocol import codec, keys
 from protocol.config import load_config
 from protocol.errors import BusError, ProtocolError
-from protocol.grid import UNKNOWN, GridGeometry
+from protocol.grid import FREE, UNKNOWN, GridGeometry
 from protocol.loop import Clock, OwnerLoop
-from protocol.messages import AgentStatus, Assignment, CoordStatus, MapDelta, Report
+from protocol.messages import (
+    AgentStatus,
+    Assignment,
+    CoordStatus,
+    MapDelta,
+    Report,
+    RunState,
+)
 from protocol.port import BusPort, PendingQuery
 
+__all__ = [
+    "RESEND_AFTER_S",
+    "AgentRecord",
+    "CoordinatorConfig",
+    "ExplorationCoordinator",
+    "IterationInfo",
+    "RunResult",
+]
+
 log = logging.getLogger(__name__)
+
+#: An order unanswered this long while its agent says "ready" is sent again.
+RESEND_AFTER_S: Final = 0.5
 
 
 @dataclass(frozen=True, slots=True, kw_only=True)
 class CoordinatorConfig:
-    """Parameters of the coordinator service."""
+    """Parameters of the coordinator service.
+
+    ``world_id`` is the fingerprint of the coordinator's map ('' = not checked; see
+    :func:`gridmap.fingerprint.map_fingerprint`); ``partition_timeout_s`` is how long the
+    run waits, with no live agent, for agents to come back before it stops.
+    """
 
     fleet: str = "default"
     expected_agents: int = 1
@@ -50,6 +94,8 @@ class CoordinatorConfig:
     map_wait_s: float = 2.0
     exploration: ExplorationConfig = field(default_factory=ExplorationConfig)
     epoch: int = 0
+    world_id: str = ""
+    partition_timeout_s: float = 30.0
 
     def __post_init__(self) -> None:
         keys.check_chunk(self.fleet, "fleet")
@@ -57,31 +103,20 @@ class CoordinatorConfig:
             raise CoordinatorError(f"expected_agents must be >= 1, got {self.expected_agents}")
         if self.max_iterations < 1:
             raise CoordinatorError(f"max_iterations must be >= 1, got {self.max_iterations}")
-        for name in ("join_timeout_s", "report_timeout_s", "map_wait_s"):
+        for name in ("join_timeout_s", "report_timeout_s", "map_wait_s", "partition_timeout_s"):
             value = getattr(self, name)
             if not (math.isfinite(value) and value > 0):
                 raise CoordinatorError(f"{name} must be > 0, got {value}")
+        if len(self.world_id) > 64 or not all(c in "0123456789abcdef" for c in self.world_id):
+            raise CoordinatorError(
+                f"world_id must be a lowercase hex fingerprint of at most 64 digits ('' = not "
+                f"checked), got {self.world_id!r}"
+            )
 
     @classmethod
     def from_file(cls, path: str | Path) -> CoordinatorConfig:
         """Load from a TOML file of field names (missing keys keep their defaults)."""
         return load_config(cls, path)
-
-
-@dataclass(slots=True)
-class AgentRecord:
-    """What the coordinator knows of one agent id."""
-
-    agent_id: str
-    kind: str = "ugv"
-    epoch: int = -1
-    x_m: float = 0.0
-    y_m: float = 0.0
-    ready: bool = False
-    distance_m: float = 0.0
-    path: list[npt.NDArray[np.float32]] = field(default_factory=list)
-    start_xy: tuple[float, float] | None = None
-    drops: int = 0
 
 
 @dataclass(frozen=True, slots=True, kw_only=True)
@@ -95,9 +130,25 @@ class IterationInfo:
     cells: npt.NDArray[np.int8] | None = None
 
 
+def _no_cells() -> npt.NDArray[np.uint32]:
+    return np.zeros(0, dtype=np.uint32)
+
+
 @dataclass(slots=True, kw_only=True)
 class RunResult:
-    """Everything a run produced."""
+    """Everything a run produced.
+
+    The time series have one entry per map state of this coordinator's run: entry ``j`` is
+    the fused map after ``j`` of its iterations (``j = 0``: the agents' start scans, before
+    the first), so they hold one entry more than ``iteration_times_s``. ``newly_free[j]``
+    holds the flat cell indices that became FREE in entry ``j`` (entry 0: every FREE
+    cell), so the FREE cells after ``j`` iterations are the union of the first ``j + 1``;
+    ``mission_times_s[j]`` is the simulated mission time then: per iteration the longest
+    drive of a reporting agent (its report's vehicle stamp minus its previous one),
+    cumulated. ``first_iteration`` is the iteration number this coordinator started at
+    (not 0 when it continued a run after a restart); ``iterations`` counts from the run's
+    start.
+    """
 
     completed: bool
     iterations: int
@@ -109,6 +160,9 @@ class RunResult:
     rejected: Counter[str]
     wall_time_s: float
     frontier_cells: npt.NDArray[np.int64]
+    mission_times_s: list[float] = field(default_factory=lambda: [0.0])
+    newly_free: list[npt.NDArray[np.uint32]] = field(default_factory=lambda: [_no_cells()])
+    first_iteration: int = 0
 
 
 class ExplorationCoordinator:
@@ -128,6 +182,8 @@ class ExplorationCoordinator:
         self.config = config
         self.geometry = geometry
         self.allocator = allocator
+        #: Keeps its planning grids from one iteration to the next (config.exploration.planner).
+        self.planner = make_planner(geometry, config.exploration)
         self.progress = progress
         self.loop = OwnerLoop(
             bus,
@@ -139,13 +195,28 @@ class ExplorationCoordinator:
         #: Every agent's map, fused; ``_sent`` is the map as broadcast, which plans are made on.
         self.fusion = MapReplica(geometry)
         self._sent = MapWriter(keys.COORD_ID, config.epoch, geometry)
-        self.agents: dict[str, AgentRecord] = {}
+        self.admission = Admission(
+            status_key=keys.coord_key(config.fleet, "status"),
+            world_id=config.world_id,
+            presence=self.loop.presence,
+            fusion=self.fusion,
+            send=self._put_control,
+            on_record=self._declare_agent,
+        )
+        self.agents: dict[str, AgentRecord] = self.admission.records
         self.rejected = self.loop.rejected
         self._reports: dict[str, Report] = {}
         self._iteration = 0
+        self._state: RunState = "waiting"
         self._blacklist: list[tuple[float, float]] = []
         self._assigned_goal: dict[str, tuple[float, float]] = {}
+        #: This iteration's orders, with when each was last sent (re-sent while unanswered).
+        self._orders: dict[str, tuple[Assignment, float]] = {}
         self._finishing = False
+        #: This iteration's longest drive, and the mission time after each iteration.
+        self._drive_s = 0.0
+        self._mission_s: list[float] = [0.0]
+        self._newly_free: list[npt.NDArray[np.uint32]] = []
         fleet = config.fleet
         self._k_map = keys.coord_key(fleet, "map")
         self._k_status = keys.coord_key(fleet, "status")
@@ -161,17 +232,23 @@ class ExplorationCoordinator:
             keys.alive_pattern(fleet, "agent"), on_join=self._record, on_drop=self._dropped
         )
         self.loop.serve(keys.coord_key(fleet, "map/snapshot"), self._answer_snapshot)
+        self.loop.serve(self._k_status, self._answer_status)
         self.bus.publisher(self._k_map, "map")
         self.bus.publisher(self._k_status, "control")
         self.bus.declare_token(keys.alive_key(fleet, "coordinator", keys.COORD_ID, self.bus.zid))
 
+    def _put_control(self, key: str, payload: bytes) -> None:
+        self.bus.put(key, payload, "control")
+
+    def _declare_agent(self, agent_id: str) -> None:
+        # Before the first order: declared when the agent appears, not at the first put.
+        self.bus.publisher(keys.agent_key(self.config.fleet, agent_id, "assign"), "control")
+
     def _record(self, agent_id: str) -> AgentRecord:
-        if agent_id not in self.agents:
-            self.agents[agent_id] = AgentRecord(agent_id=agent_id)
-        return self.agents[agent_id]
+        return self.admission.record(agent_id)
 
     def _alive(self, agent_id: str) -> bool:
-        return self.loop.presence.alive(agent_id)
+        return self.admission.alive(agent_id)
 
     def _sender(self, key: str, agent_id: str) -> None:
         if keys.parse_agent_key(key).agent_id != agent_id:
@@ -180,6 +257,8 @@ class ExplorationCoordinator:
     def _dropped(self, agent_id: str) -> None:
         record = self._record(agent_id)
         record.ready = False
+        if record.epoch < 0:
+            return  # never admitted (refused, or gone before its status came)
         record.drops += 1
         goal = self._assigned_goal.pop(agent_id, None)
         if not self._finishing:
@@ -188,36 +267,45 @@ class ExplorationCoordinator:
     def _take_delta(self, key: str, payload: bytes) -> None:
         delta = codec.decode(payload, MapDelta)
         self._sender(key, delta.agent_id)
-        self.fusion.offer(delta)
+        self.admission.take_delta(delta)
 
     def _take_status(self, key: str, payload: bytes) -> None:
         status = codec.decode(payload, AgentStatus)
         self._sender(key, status.agent_id)
-        record = self._record(status.agent_id)
-        if status.epoch < record.epoch:
+        record = self.admission.take_status(status)
+        if record is None or not record.ready:
             return
-        if status.epoch > record.epoch:
-            record.epoch = status.epoch
-            record.x_m, record.y_m = status.x_m, status.y_m
-            if record.start_xy is None:
-                record.start_xy = (status.x_m, status.y_m)
-        record.kind = status.kind
-        if status.state == "ready" and self._alive(status.agent_id):
-            record.ready = True
+        self._resend(record, status)
+
+    def _resend(self, record: AgentRecord, status: AgentStatus) -> None:
+        """Send an order again whose report is missing while its agent says "ready"."""
+        order = self._orders.get(record.agent_id)
+        if order is None or record.agent_id in self._reports or status.state != "ready":
+            return
+        assignment, sent_at = order
+        now = self.clock()
+        if status.last_iteration >= assignment.iteration or now - sent_at < RESEND_AFTER_S:
+            return
+        log.info(
+            "re-sending the order of iteration %d to %s", assignment.iteration, status.agent_id
+        )
+        self._orders[record.agent_id] = (assignment, now)
+        key = keys.agent_key(self.config.fleet, record.agent_id, "assign")
+        self.bus.put(key, codec.encode(assignment), "control")
 
     def _take_report(self, key: str, payload: bytes) -> None:
         report = codec.decode(payload, Report)
         self._sender(key, report.agent_id)
-        record = self._record(report.agent_id)
-        if report.epoch != record.epoch or report.iteration != self._iteration:
+        record = self.agents.get(report.agent_id)
+        if record is None or report.epoch != record.epoch:
             return
-        if report.agent_id in self._reports:
-            return
+        drive_s = record.take_report(report)
+        if drive_s is None:
+            return  # a copy of a report already counted
+        if report.iteration != self._iteration or report.agent_id in self._reports:
+            return  # late (after its iteration ended): counted in distance and path only
         self._reports[report.agent_id] = report
-        record.x_m, record.y_m = report.x_m, report.y_m
-        record.distance_m += report.distance_m
-        if report.path_xy.size:
-            record.path.append(report.path_xy.copy())
+        self._drive_s = max(self._drive_s, drive_s)
         if report.outcome in ("reached", "unreachable"):
             goal = self._assigned_goal.get(report.agent_id)
             if goal is not None:
@@ -230,6 +318,9 @@ class ExplorationCoordinator:
         # the coordinator planned on; nothing before the first broadcast (which is one).
         snap = self._sent.snapshot()
         return None if snap is None else codec.encode(snap)
+
+    def _answer_status(self, request: PendingQuery) -> bytes | None:
+        return codec.encode(self._status(self._state))
 
     # -- the run --------------------------------------------------------------------------
 
@@ -249,57 +340,131 @@ class ExplorationCoordinator:
             if self._alive(agent)
         )
 
-    def _await_maps(self, wanted: dict[str, tuple[int, int]]) -> None:
-        """Wait for announced deltas; resync from the agent itself if they do not come."""
+    def _await_maps(self, wanted: dict[str, tuple[int, int]], *, joining: bool = False) -> None:
+        """Wait for announced deltas; resync from the agent itself if they do not come.
+
+        When ``joining``, an agent whose announced map is not in yet is asked at once: a
+        joining agent is idle, so nothing it sent is still on its way; it was put before
+        this coordinator listened (it started first, or this coordinator is a restart).
+        """
+        if joining:
+            for agent, (epoch, seq) in sorted(wanted.items()):
+                if self.fusion.fused_through(agent, epoch) < seq and self._alive(agent):
+                    self._resync(agent, (epoch, seq))
         if self.loop.pump(lambda: self._maps_in(wanted), self.config.map_wait_s):
             return
         for agent, (epoch, seq) in wanted.items():
             if self.fusion.fused_through(agent, epoch) >= seq or not self._alive(agent):
                 continue
-            log.info(
-                "resyncing the map of %s (fused %d, wants %d)",
-                agent,
-                self.fusion.fused_through(agent, epoch),
-                seq,
-            )
-            key = keys.agent_resync_key(self.config.fleet, agent)
-            try:
-                replies = self.bus.query(key, timeout_s=self.config.map_wait_s)
-            except BusError as exc:  # a link outage: the next iteration's wait retries
-                log.warning("resync query to %s failed: %s", agent, exc)
-                continue
-            for payload in replies:
-                try:
-                    delta = codec.decode(payload, MapDelta)
-                    if delta.agent_id != agent or not delta.snapshot:
-                        raise ProtocolError(f"bad resync answer from {agent}")
-                    self.fusion.offer(delta)
-                except self.loop.rejects as exc:
-                    self.loop.reject(exc, key)
+            self._resync(agent, (epoch, seq))
 
-    def _wait_for_fleet(self) -> None:
+    def _resync(self, agent: str, want: tuple[int, int]) -> None:
+        """Fuse the snapshot of ``agent``'s own map, asked for by a query."""
+        epoch, seq = want
+        log.info(
+            "resyncing the map of %s (fused %d, wants %d)",
+            agent,
+            self.fusion.fused_through(agent, epoch),
+            seq,
+        )
+        self.admission.resync_due.discard(agent)
+        key = keys.agent_resync_key(self.config.fleet, agent)
+        try:
+            replies = self.bus.query(key, timeout_s=self.config.map_wait_s)
+        except BusError as exc:  # a link outage: the next iteration's wait retries
+            log.warning("resync query to %s failed: %s", agent, exc)
+            return
+        for payload in replies:
+            try:
+                delta = codec.decode(payload, MapDelta)
+                if delta.agent_id != agent or not delta.snapshot:
+                    raise ProtocolError(f"bad resync answer from {agent}")
+                if delta.epoch == epoch:  # another process with this id may answer too
+                    self.fusion.offer(delta)
+            except self.loop.rejects as exc:
+                self.loop.reject(exc, key)
+
+    def _catch_up(self, robots: list[AgentRecord]) -> None:
+        """Resync the agents whose announced map is not all in (lost or dropped deltas)."""
+        for record in robots:
+            fused = self.fusion.fused_through(record.agent_id, record.epoch)
+            if fused < record.last_map_seq or record.agent_id in self.admission.resync_due:
+                self._resync(record.agent_id, (record.epoch, record.last_map_seq))
+
+    def _wait_for_fleet(self, stopped: Callable[[], bool]) -> None:
         expected = self.config.expected_agents
-        joined = self.loop.pump(lambda: len(self._live()) >= expected, self.config.join_timeout_s)
+        joined = self.loop.pump(
+            lambda: (
+                len(self._live()) >= expected
+                or self.admission.hopeless(len(self._live()), expected)
+                or stopped()
+            ),
+            self.config.join_timeout_s,
+        )
+        if stopped():
+            return
+        refusals = self.admission.refusals()
+        if refusals and len(self._live()) < expected:
+            raise CoordinatorError(
+                f"only {len(self._live())} of {expected} agents joined; refused: "
+                + "; ".join(r.detail for r in refusals)
+            )
         if not joined:
             raise CoordinatorError(
                 f"only {len(self._live())} of {expected} agents joined within "
                 f"{self.config.join_timeout_s} s"
             )
-        self._await_maps({r.agent_id: (r.epoch, 0) for r in self._live()})
+        live = self._live()
+        self._await_maps(
+            {r.agent_id: (r.epoch, max(r.last_map_seq, 0)) for r in live}, joining=True
+        )
+        last = max(r.last_iteration for r in live)
+        if last >= self._iteration:
+            log.warning(
+                "the agents executed up to iteration %d under an earlier coordinator: "
+                "continuing the run after it, on the map rebuilt from their snapshots",
+                last,
+            )
+            self._iteration = last + 1
 
-    def _broadcast_map(self) -> None:
+    def _await_return(self, stopped: Callable[[], bool]) -> list[AgentRecord]:
+        """No live agent: wait up to ``partition_timeout_s`` for one to come back."""
+        timeout = self.config.partition_timeout_s
+        log.warning("no live agent: waiting up to %.0f s for agents to come back", timeout)
+        started = self.clock()
+        self.loop.pump(lambda: bool(self._live()) or stopped(), timeout)
+        robots = self._live()
+        if robots:
+            log.warning(
+                "%s back after %.1f s: resuming",
+                ", ".join(r.agent_id for r in robots),
+                self.clock() - started,
+            )
+        elif not stopped():
+            log.warning("no agent came back within %.0f s: stopping", timeout)
+        return robots
+
+    def _broadcast_map(self, *, log_free: bool = True) -> None:
         delta = self._sent.delta(self.fusion.cells)
         self.bus.put(self._k_map, codec.encode(delta), "map")
+        if log_free:
+            # A cell only rises in UNKNOWN < FREE < OCCUPIED: FREE in a delta was UNKNOWN.
+            self._newly_free.append(delta.indices[delta.values == FREE])
 
-    def _publish_status(self, state: str) -> None:
-        status = CoordStatus(
+    def _status(self, state: RunState) -> CoordStatus:
+        return CoordStatus(
             iteration=self._iteration,
-            state=state,  # type: ignore[arg-type]  # one of the RunState literals
+            state=state,
             agents=tuple(r.agent_id for r in self._live()),
+            epoch=self.config.epoch,
         )
-        self.bus.put(self._k_status, codec.encode(status), "control")
+
+    def _publish_status(self, state: RunState) -> None:
+        self._state = state
+        self.bus.put(self._k_status, codec.encode(self._status(state)), "control")
 
     def _assign(self, plan: IterationPlan, robots: list[AgentRecord]) -> None:
+        self._orders = {}
         for record in robots:
             goal = plan.goal_for(record.agent_id)
             if goal is None:
@@ -316,32 +481,51 @@ class ExplorationCoordinator:
                 map_seq=self._sent.seq,
                 frontier_id=-1 if goal is None else goal.frontier_id,
             )
+            self._orders[record.agent_id] = (assignment, self.clock())
             key = keys.agent_key(self.config.fleet, record.agent_id, "assign")
             self.bus.put(key, codec.encode(assignment), "control")
 
     def _finish(self) -> None:
-        """Say "done" until every agent has left (agents exit on it), for a short while."""
+        """Say "done" until every agent has left (agents exit on it), for a short while.
+
+        Refused processes still here hear their refusal first, so they leave saying why.
+        """
         self._finishing = True
-        self.loop.send_off(lambda: self._publish_status("done"), self.config.map_wait_s)
+
+        def announce() -> None:
+            self.admission.resend_refusals()
+            self._publish_status("done")
+
+        self.loop.send_off(announce, self.config.map_wait_s)
 
     def run(self, stop: threading.Event | None = None) -> RunResult:
-        """Run iterations until no reachable frontier is left or ``max_iterations``."""
+        """Run iterations until no reachable frontier is left or ``max_iterations``.
+
+        Raises:
+            CoordinatorError: the expected agents did not join in time, or were refused.
+        """
         started = self.clock()
+        stopped = stop.is_set if stop is not None else (lambda: False)
         self._declare()
-        self._wait_for_fleet()
+        try:
+            self._wait_for_fleet(stopped)
+        except CoordinatorError:
+            self._finish()  # the agents that did join leave instead of waiting for a run
+            raise
+        first_iteration = self._iteration
         iteration_times: list[float] = []
         allocation_times: list[float] = []
         completed = False
         plan: IterationPlan | None = None
-        while self._iteration < self.config.max_iterations:
-            if stop is not None and stop.is_set():
-                break
+        while self._iteration < self.config.max_iterations and not stopped():
             t0 = self.clock()
             self.loop.drain()
             robots = self._live()
             if not robots:
-                log.warning("no live agent left: stopping")
-                break
+                robots = self._await_return(stopped)
+                if not robots:
+                    break
+            self._catch_up(robots)
             self._broadcast_map()
             cells = self._sent.cells
             states = [
@@ -355,22 +539,26 @@ class ExplorationCoordinator:
                 allocator=self.allocator,
                 config=self.config.exploration,
                 blacklist_xy=self._blacklist,
+                planner=self.planner,
             )
             allocation_times.append(self.clock() - t_alloc)
             if not plan.any_reachable:
                 completed = True
                 break
             self._reports = {}
+            self._drive_s = 0.0
             self._publish_status("running")
             self._assign(plan, robots)
             waiting = {r.agent_id for r in robots}
             self.loop.pump(functools.partial(self._reported, waiting), self.config.report_timeout_s)
+            self._orders = {}
             missing = sorted(a for a in waiting if a not in self._reports and self._alive(a))
             if missing:
                 log.warning("iteration %d: no report from %s in time", self._iteration, missing)
             self._await_maps(
                 {a: (self.agents[a].epoch, r.last_map_seq) for a, r in self._reports.items()}
             )
+            self._mission_s.append(self._mission_s[-1] + self._drive_s)
             iteration_times.append(self.clock() - t0)
             if self.progress is not None:
                 self.progress(
@@ -383,7 +571,8 @@ class ExplorationCoordinator:
                     )
                 )
             self._iteration += 1
-        self._broadcast_map()
+        # The last iteration's reports are in the map (unless the loop broadcast it already).
+        self._broadcast_map(log_free=len(self._newly_free) < len(self._mission_s))
         self._finish()
         frontier_cells = (
             np.concatenate([f.cells for f in plan.frontiers])
@@ -393,7 +582,7 @@ class ExplorationCoordinator:
         return RunResult(
             completed=completed,
             iterations=self._iteration,
-            agents=dict(sorted(self.agents.items())),
+            agents=dict(sorted((a, r) for a, r in self.agents.items() if r.epoch >= 0)),
             cells=self.fusion.cells.copy(),
             geometry=self.geometry,
             iteration_times_s=iteration_times,
@@ -401,4 +590,7 @@ class ExplorationCoordinator:
             rejected=self.rejected,
             wall_time_s=self.clock() - started,
             frontier_cells=frontier_cells,
+            mission_times_s=list(self._mission_s),
+            newly_free=list(self._newly_free),
+            first_iteration=first_iteration,
         )

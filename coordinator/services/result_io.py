@@ -1,4 +1,10 @@
-"""Saving and loading a :class:`~coordinator.services.exploration.RunResult` (one ``.npz`` file)."""
+"""Saving and loading a :class:`~coordinator.services.exploration.RunResult` (one ``.npz`` file).
+
+Scalars and short lists travel as JSON in ``meta``; arrays as npz members: each agent's
+path, the final cells, the frontier cells, and the per-iteration newly FREE cells as one
+concatenated ``newly_free`` array split by ``newly_free_counts``. A file written before the
+time series existed loads with empty ones.
+"""
 
 from __future__ import annotations
 
@@ -35,6 +41,8 @@ def save_result(result: RunResult, path: str | Path) -> None:
         "allocation_times_s": result.allocation_times_s,
         "rejected": dict(result.rejected),
         "wall_time_s": result.wall_time_s,
+        "mission_times_s": result.mission_times_s,
+        "first_iteration": result.first_iteration,
         "agents": [
             {
                 "agent_id": r.agent_id,
@@ -55,6 +63,12 @@ def save_result(result: RunResult, path: str | Path) -> None:
     arrays["meta"] = np.frombuffer(json.dumps(meta).encode(), dtype=np.uint8)
     arrays["cells"] = result.cells
     arrays["frontier_cells"] = result.frontier_cells
+    arrays["newly_free"] = (
+        np.concatenate(result.newly_free).astype(np.uint32)
+        if result.newly_free
+        else np.zeros(0, dtype=np.uint32)
+    )
+    arrays["newly_free_counts"] = np.array([a.size for a in result.newly_free], dtype=np.int64)
     np.savez_compressed(Path(path), allow_pickle=False, **arrays)
 
 
@@ -76,6 +90,14 @@ def load_result(path: str | Path) -> RunResult:
                 )
                 record.path = [np.asarray(data[f"path_{record.agent_id}"], dtype=np.float32)]
                 agents[record.agent_id] = record
+            if "newly_free_counts" in data:
+                counts = np.asarray(data["newly_free_counts"], dtype=np.int64)
+                flat = np.asarray(data["newly_free"], dtype=np.uint32)
+                if int(counts.sum()) != flat.size or bool((counts < 0).any()):
+                    raise ValueError("newly_free does not add up to its counts")
+                newly_free = np.split(flat, np.cumsum(counts)[:-1]) if counts.size else []
+            else:
+                newly_free = []
             return RunResult(
                 completed=bool(meta["completed"]),
                 iterations=int(meta["iterations"]),
@@ -87,6 +109,9 @@ def load_result(path: str | Path) -> RunResult:
                 rejected=Counter({str(k): int(v) for k, v in meta["rejected"].items()}),
                 wall_time_s=float(meta["wall_time_s"]),
                 frontier_cells=np.asarray(data["frontier_cells"], dtype=np.int64),
+                mission_times_s=[float(v) for v in meta.get("mission_times_s", [])],
+                newly_free=newly_free,
+                first_iteration=int(meta.get("first_iteration", 0)),
             )
     except (OSError, KeyError, ValueError, TypeError, EOFError) as exc:
         raise ResultFileError(f"{path} is not a readable tandem run result: {exc}") from exc

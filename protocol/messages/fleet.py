@@ -100,9 +100,9 @@ class AgentStatus:
 class Refusal:
     """The coordinator's answer to an agent process it will not plan for.
 
-    Sent on the agent's ``refusal`` stream; ``epoch`` and ``zid`` (its bus session, '' if
-    unknown) name the process refused, so that of two processes with one id only the
-    refused one acts on it.
+    Sent on the coordinator's status stream, in order with its run state; ``epoch`` and
+    ``zid`` (its bus session, '' if unknown) name the process refused, so that of two
+    processes with one id only the refused one acts on it.
     """
 
     agent_id: str
