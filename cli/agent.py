@@ -26,6 +26,7 @@ from cli.common import (
     parse_xy,
     stop_on_signals,
 )
+from gridmap.fingerprint import map_fingerprint
 from protocol.bus import Bus
 from protocol.config import ConfigError, config_from_mapping
 from protocol.errors import ConnectInterruptedError
@@ -157,6 +158,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     try:
         config = _config(args, words)
         truth = load_occupancy(args.world)
+        config = dataclasses.replace(config, world_id=map_fingerprint(truth))
         spec = SimVehicleSpec(
             speed_mps=args.speed_mps,
             robot_radius_m=args.robot_radius_m,

@@ -41,6 +41,7 @@ from coordinator.services.exploration import (
 )
 from coordinator.services.result_io import save_result
 from coordinator.services.summary import build_summary
+from gridmap.fingerprint import map_fingerprint
 from gridmap.occupancy import OccupancyMap
 from protocol.bus import Bus
 
@@ -165,6 +166,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         world = load_occupancy(args.world)
         geometry = world.geometry
         config = _config(args, words)
+        config = dataclasses.replace(config, world_id=map_fingerprint(world))
         with Bus(bus_config_from_args(args), stop=stop) as bus:
             coordinator = ExplorationCoordinator(
                 bus, config, geometry, make_allocator(args.allocator)
