@@ -32,6 +32,7 @@ from coordinator.allocation import Allocation, AllocationProblem, Allocator, Goa
 from coordinator.errors import CoordinatorError
 from coordinator.frontiers import Frontier, FrontierTracker, find_frontiers
 from gridmap.coarse_planner import CoarsePlanner
+from gridmap.distance import DistanceFields
 from gridmap.planning import GridPlanner, start_cell, traversable
 from protocol.config import load_config
 from protocol.grid import GridGeometry
@@ -322,6 +323,8 @@ class CoarseIterationPlanner:
             if fields is not None
             else np.full((len(robots), len(goals)), np.inf)
         )
+        if fields is not None:
+            self._refine(fields, goals, costs)
         t3 = time.perf_counter()
         problem = _problem(robots, goals, costs)
         allocation = allocator.allocate(problem)
@@ -339,6 +342,29 @@ class CoarseIterationPlanner:
             route=route,
         )
 
+    def _refine(
+        self, fields: DistanceFields, goals: list[Goal], costs: npt.NDArray[np.float64]
+    ) -> None:
+        """Replace each robot's nearly cheapest costs by fine corridor path lengths.
+
+        Block-graph costs are within about 10 % + 2 cells of the fine distances (see
+        tests/gridmap/test_planning_coarse.py); goals that close to a robot's cheapest are
+        the ones an allocator may choose between, so they are measured on the fine grid.
+        """
+        cell = self.planning_cell_m
+        for row in range(costs.shape[0]):
+            finite = np.isfinite(costs[row])
+            if not finite.any():
+                continue
+            low = float(costs[row][finite].min())
+            near = np.flatnonzero(costs[row] <= low + _REFINE_REL * low + _REFINE_CELLS * cell)
+            near = near[np.argsort(costs[row, near], kind="stable")][:_REFINE_MAX]
+            refined = self.grids.refined_costs(fields, row, [goals[i].cell for i in near])
+            costs[row, near] = np.where(np.isfinite(refined), refined, costs[row, near])
+
+
+#: Goals within this share of the cheapest cost (plus cells) are measured on the fine grid.
+_REFINE_REL, _REFINE_CELLS, _REFINE_MAX = 0.2, 4.0, 8
 
 #: The costing planners by :attr:`ExplorationConfig.planner` name.
 PLANNERS: dict[str, Callable[[GridGeometry, ExplorationConfig], IterationPlanner]] = {

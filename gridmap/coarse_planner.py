@@ -24,7 +24,7 @@ from gridmap.coarse import CoarseGraph, block_cells_for
 from gridmap.distance import DistanceFields
 from gridmap.errors import PlanningError
 from gridmap.planning import GridPlanner
-from gridmap.refine import corridor_path
+from gridmap.refine import corridor_distances, corridor_path
 from gridmap.traversability import Traversability
 from protocol.grid import GridGeometry
 
@@ -119,6 +119,30 @@ class CoarsePlanner:
     def distances(self, starts: Sequence[tuple[int, int] | None]) -> DistanceFields:
         """Distance fields from every start cell, computed in one call."""
         return DistanceFields(self.coarse, starts)
+
+    def refined_costs(
+        self, fields: DistanceFields, start_index: int, goals: Sequence[tuple[int, int]]
+    ) -> npt.NDArray[np.float64]:
+        """Fine path lengths (m) from start number ``start_index`` to ``goals``, each through
+        the corridor of its coarse path (one fine Dijkstra for all); ``inf`` if unreachable.
+
+        Each is the length of a valid fine path, so never below the exact distance.
+        """
+        start = fields.starts[start_index]
+        paths = [fields.node_path(start_index, goal) for goal in goals]
+        if start is None:
+            return np.full(len(goals), np.inf)
+        reachable = [i for i, p in enumerate(paths) if p is not None]
+        result = np.full(len(goals), np.inf)
+        if reachable:
+            result[reachable] = corridor_distances(
+                np.asarray(self.traversability.passable),
+                self.coarse,
+                [paths[i] or [] for i in reachable],
+                start,
+                [goals[i] for i in reachable],
+            )
+        return result
 
     def path(
         self, fields: DistanceFields, start_index: int, goal: tuple[int, int]

@@ -20,7 +20,7 @@ from scipy.sparse.csgraph import dijkstra
 
 from gridmap.coarse import CoarseGraph
 
-__all__ = ["corridor_path"]
+__all__ = ["corridor_distances", "corridor_path"]
 
 _NO_PREDECESSOR = -9999
 
@@ -39,28 +39,13 @@ def corridor_path(
 
     ``start`` and ``goal`` must be passable cells; their blocks are in the corridor too.
     """
-    height, width = passable.shape
-    k = coarse.k
-    blocks = coarse.block_of(np.asarray(list(nodes), dtype=np.int64))
-    by = np.concatenate([blocks // coarse.bx_count, [start[1] // k, goal[1] // k]])
-    bx = np.concatenate([blocks % coarse.bx_count, [start[0] // k, goal[0] // k]])
-    grow = np.arange(-grow_blocks, grow_blocks + 1)
-    gy = (by[:, None, None] + grow[None, :, None]).repeat(grow.size, axis=2).reshape(-1)
-    gx = (bx[:, None, None] + grow[None, None, :]).repeat(grow.size, axis=1).reshape(-1)
-    inside = (gy >= 0) & (gy < coarse.by_count) & (gx >= 0) & (gx < coarse.bx_count)
-    chosen = np.unique(gy[inside] * coarse.bx_count + gx[inside])
-    oy, ox = np.divmod(np.arange(k * k), k)
-    iy = ((chosen // coarse.bx_count)[:, None] * k + oy[None, :]).reshape(-1)
-    ix = ((chosen % coarse.bx_count)[:, None] * k + ox[None, :]).reshape(-1)
-    on_grid = (iy < height) & (ix < width)
-    iy, ix = iy[on_grid], ix[on_grid]
-    keep = passable[iy, ix]
-    flat = np.sort(iy[keep] * width + ix[keep])
-    graph = _fine_graph(passable, flat, coarse.resolution_m)
+    width = passable.shape[1]
+    flat = _corridor(passable, coarse, [list(nodes)], [start, goal], grow_blocks)
     source = _position(flat, start[1] * width + start[0])
     target = _position(flat, goal[1] * width + goal[0])
     if source < 0 or target < 0:
         return None
+    graph = _fine_graph(passable, flat, coarse.resolution_m)
     distances, predecessors = dijkstra(
         graph, directed=True, indices=source, return_predecessors=True
     )
@@ -74,6 +59,65 @@ def corridor_path(
         chain.append(previous)
     cells = flat[np.array(chain[::-1])]
     return [(int(c % width), int(c // width)) for c in cells]
+
+
+def corridor_distances(
+    passable: npt.NDArray[np.bool_],
+    coarse: CoarseGraph,
+    node_paths: Sequence[Sequence[int]],
+    start: tuple[int, int],
+    goals: Sequence[tuple[int, int]],
+) -> npt.NDArray[np.float64]:
+    """Fine shortest-path lengths (m) from ``start`` to each goal inside the union of the
+    corridors of ``node_paths`` (one per goal); ``inf`` where the union holds no path.
+
+    Each length is that of a valid fine path, so at least the exact distance; one Dijkstra
+    serves every goal.
+    """
+    width = passable.shape[1]
+    result = np.full(len(goals), np.inf)
+    flat = _corridor(passable, coarse, node_paths, [start, *goals], 1)
+    source = _position(flat, start[1] * width + start[0])
+    if source < 0 or not goals:
+        return result
+    graph = _fine_graph(passable, flat, coarse.resolution_m)
+    distances = np.asarray(dijkstra(graph, directed=True, indices=source))
+    for i, (gx, gy) in enumerate(goals):
+        at = _position(flat, gy * width + gx)
+        if at >= 0:
+            result[i] = float(distances[at])
+    return result
+
+
+def _corridor(
+    passable: npt.NDArray[np.bool_],
+    coarse: CoarseGraph,
+    node_paths: Sequence[Sequence[int]],
+    cells: Sequence[tuple[int, int]],
+    grow_blocks: int,
+) -> npt.NDArray[np.int64]:
+    """Sorted flat indices of the passable cells of the blocks of the nodes and cells,
+    grown by ``grow_blocks`` blocks."""
+    height, width = passable.shape
+    k = coarse.k
+    parts = [np.asarray(list(p), dtype=np.int64) for p in node_paths]
+    nodes = np.concatenate(parts) if parts else np.zeros(0, dtype=np.int64)
+    blocks = coarse.block_of(nodes)
+    by = np.concatenate([blocks // coarse.bx_count, [c[1] // k for c in cells]]).astype(np.int64)
+    bx = np.concatenate([blocks % coarse.bx_count, [c[0] // k for c in cells]]).astype(np.int64)
+    grow = np.arange(-grow_blocks, grow_blocks + 1)
+    gy = (by[:, None, None] + grow[None, :, None]).repeat(grow.size, axis=2).reshape(-1)
+    gx = (bx[:, None, None] + grow[None, None, :]).repeat(grow.size, axis=1).reshape(-1)
+    inside = (gy >= 0) & (gy < coarse.by_count) & (gx >= 0) & (gx < coarse.bx_count)
+    chosen = np.unique(gy[inside] * coarse.bx_count + gx[inside])
+    oy, ox = np.divmod(np.arange(k * k), k)
+    iy = ((chosen // coarse.bx_count)[:, None] * k + oy[None, :]).reshape(-1)
+    ix = ((chosen % coarse.bx_count)[:, None] * k + ox[None, :]).reshape(-1)
+    on_grid = (iy < height) & (ix < width)
+    iy, ix = iy[on_grid], ix[on_grid]
+    keep = passable[iy, ix]
+    result: npt.NDArray[np.int64] = np.sort(iy[keep] * width + ix[keep])
+    return result
 
 
 def _position(flat: npt.NDArray[np.int64], value: int) -> int:
