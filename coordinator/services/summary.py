@@ -12,7 +12,7 @@ from coordinator.services.exploration import RunResult
 from gridmap.occupancy import OccupancyMap, reachable_free
 from protocol.grid import FREE
 
-__all__ = ["FloorCoverage", "build_summary", "floor_coverage"]
+__all__ = ["FloorCoverage", "build_summary", "coverage_over_time", "floor_coverage"]
 
 
 class FloorCoverage:
@@ -32,6 +32,32 @@ class FloorCoverage:
             return 0.0
         known = int(np.count_nonzero((cells == FREE) & self.reachable))
         return known / self.total
+
+
+def coverage_over_time(result: RunResult, truth: OccupancyMap) -> list[dict[str, float | int]]:
+    """Floor coverage and simulated mission time after each iteration of the run.
+
+    Entry 0 is the map of the agents' start scans. Cells counted are those that became FREE
+    in the fused map and are free floor reachable in ``truth`` (a simulated laser never
+    marks such a cell occupied, so the last entry equals ``coverage.floor``).
+    """
+    starts = [r.start_xy for r in result.agents.values() if r.start_xy is not None]
+    meter = FloorCoverage(truth, starts)
+    known = np.zeros(meter.reachable.size, dtype=bool)
+    rows: list[dict[str, float | int]] = []
+    for j, (cells, mission_s) in enumerate(
+        zip(result.newly_free, result.mission_times_s, strict=True)
+    ):
+        known[cells] = True
+        covered = int(np.count_nonzero(known & meter.reachable.ravel()))
+        rows.append(
+            {
+                "iteration": result.first_iteration + j,
+                "mission_time_s": round(mission_s, 6),
+                "floor": covered / meter.total if meter.total else 0.0,
+            }
+        )
+    return rows
 
 
 def floor_coverage(result: RunResult, truth: OccupancyMap) -> float:
@@ -77,6 +103,8 @@ def build_summary(
         "total_distance_m": round(sum(r.distance_m for r in result.agents.values()), 6),
         "agents": agents,
         "coverage": {"floor": None if truth is None else floor_coverage(result, truth)},
+        "mission_time_s": round(result.mission_times_s[-1], 6),
+        "coverage_over_time": None if truth is None else coverage_over_time(result, truth),
         "iteration_time_s": _stats(result.iteration_times_s),
         "allocation_time_s": _stats(result.allocation_times_s),
         "wall_time_s": result.wall_time_s,
