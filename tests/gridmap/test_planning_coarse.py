@@ -327,3 +327,30 @@ def test_path_planner_agrees_with_the_exact_one_on_a_corridor() -> None:
 
     assert length(coarse) <= (1 + PATH_REL) * length(exact) + PATH_CELLS * 0.3
     assert CoarsePathPlanner(0.1).plan(cells, geometry, start, (0.05, 3.95)) is None
+
+
+@settings(max_examples=40, deadline=None)
+@given(passable=buildings, k=st.integers(1, 5), pick=st.integers(0, 10**6))
+def test_refined_costs_are_fine_path_lengths(
+    passable: npt.NDArray[np.bool_], k: int, pick: int
+) -> None:
+    """Corridor-refined costs are never below the exact distance and within tolerance."""
+    cells = np.argwhere(passable)
+    if len(cells) == 0:
+        return
+    iy, ix = (int(v) for v in cells[pick % len(cells)])
+    height, width = passable.shape
+    occupancy = np.where(passable, FREE, OCCUPIED).astype(np.int8)
+    planner = CoarsePlanner(
+        GridGeometry(width=width, height=height, resolution_m=RES), 0.0, planning_cell_m=k * RES
+    )
+    planner.update(occupancy)
+    goals = [(int(x), int(y)) for y, x in cells[:: max(1, len(cells) // 10)]]
+    fields = planner.distances([(ix, iy)])
+    refined = planner.refined_costs(fields, 0, goals)
+    exact = GridPlanner(passable, RES).distances_from((ix, iy))
+    for goal, cost in zip(goals, refined, strict=True):
+        truth = exact[goal[1], goal[0]]
+        assert math.isfinite(cost) == math.isfinite(truth)
+        if math.isfinite(truth):
+            assert truth - 1e-9 <= cost <= (1 + PATH_REL) * truth + PATH_CELLS * k * RES + 1e-9
