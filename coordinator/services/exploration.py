@@ -16,7 +16,9 @@ coordinator restarted mid-run rebuilds the fused map from the agents' snapshots 
 queries) and continues after the last iteration the agents executed. An order whose report
 does not come while its agent says "ready" is sent again (a put made before the agent's
 subscriber is known is lost, e.g. right after a reconnect). The run state answers queries
-on the status key, so an agent that missed a broadcast reads it again.
+on the status key, so an agent that missed a broadcast reads it again. Keeping the fused map
+complete is :mod:`coordinator.services.map_upkeep`'s; what a run reports is
+:mod:`coordinator.services.run_result`'s (both re-exported here).
 """
 
 from __future__ import annotations
@@ -26,7 +28,6 @@ import logging
 import math
 import threading
 import time
-from collections import Counter
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -45,11 +46,13 @@ from coordinator.exploration import (
     plan_iteration,
 )
 from coordinator.services.admission import Admission, AgentRecord
+from coordinator.services.map_upkeep import MapUpkeep
+from coordinator.services.run_result import IterationInfo, RunResult
 from gridmap.errors import GridMapError
 from gridmap.replica import MapReplica, MapWriter
 from protocol import codec, keys
 from protocol.config import load_config
-from protocol.errors import BusError, ProtocolError
+from protocol.errors import ProtocolError
 from protocol.grid import FREE, UNKNOWN, GridGeometry
 from protocol.loop import Clock, OwnerLoop
 from protocol.messages import (
@@ -119,52 +122,6 @@ class CoordinatorConfig:
         return load_config(cls, path)
 
 
-@dataclass(frozen=True, slots=True, kw_only=True)
-class IterationInfo:
-    """Progress of the run after one iteration."""
-
-    iteration: int
-    known_cells: int
-    frontiers: int
-    live_agents: int
-    cells: npt.NDArray[np.int8] | None = None
-
-
-def _no_cells() -> npt.NDArray[np.uint32]:
-    return np.zeros(0, dtype=np.uint32)
-
-
-@dataclass(slots=True, kw_only=True)
-class RunResult:
-    """Everything a run produced.
-
-    The time series have one entry per map state of this coordinator's run: entry ``j`` is
-    the fused map after ``j`` of its iterations (``j = 0``: the agents' start scans, before
-    the first), so they hold one entry more than ``iteration_times_s``. ``newly_free[j]``
-    holds the flat cell indices that became FREE in entry ``j`` (entry 0: every FREE
-    cell), so the FREE cells after ``j`` iterations are the union of the first ``j + 1``;
-    ``mission_times_s[j]`` is the simulated mission time then: per iteration the longest
-    drive of a reporting agent (its report's vehicle stamp minus its previous one),
-    cumulated. ``first_iteration`` is the iteration number this coordinator started at
-    (not 0 when it continued a run after a restart); ``iterations`` counts from the run's
-    start.
-    """
-
-    completed: bool
-    iterations: int
-    agents: dict[str, AgentRecord]
-    cells: npt.NDArray[np.int8]
-    geometry: GridGeometry
-    iteration_times_s: list[float]
-    allocation_times_s: list[float]
-    rejected: Counter[str]
-    wall_time_s: float
-    frontier_cells: npt.NDArray[np.int64]
-    mission_times_s: list[float] = field(default_factory=lambda: [0.0])
-    newly_free: list[npt.NDArray[np.uint32]] = field(default_factory=lambda: [_no_cells()])
-    first_iteration: int = 0
-
-
 class ExplorationCoordinator:
     """Runs a sync-mode exploration over a bus."""
 
@@ -204,6 +161,14 @@ class ExplorationCoordinator:
             on_record=self._declare_agent,
         )
         self.agents: dict[str, AgentRecord] = self.admission.records
+        self.maps = MapUpkeep(
+            loop=self.loop,
+            fusion=self.fusion,
+            fleet=config.fleet,
+            wait_s=config.map_wait_s,
+            alive=self._alive,
+            resync_due=self.admission.resync_due,
+        )
         self.rejected = self.loop.rejected
         self._reports: dict[str, Report] = {}
         self._iteration = 0
@@ -333,64 +298,6 @@ class ExplorationCoordinator:
     def _reported(self, waiting: set[str]) -> bool:
         return all(a in self._reports or not self._alive(a) for a in waiting)
 
-    def _maps_in(self, wanted: dict[str, tuple[int, int]]) -> bool:
-        return all(
-            self.fusion.fused_through(agent, epoch) >= seq
-            for agent, (epoch, seq) in wanted.items()
-            if self._alive(agent)
-        )
-
-    def _await_maps(self, wanted: dict[str, tuple[int, int]], *, joining: bool = False) -> None:
-        """Wait for announced deltas; resync from the agent itself if they do not come.
-
-        When ``joining``, an agent whose announced map is not in yet is asked at once: a
-        joining agent is idle, so nothing it sent is still on its way; it was put before
-        this coordinator listened (it started first, or this coordinator is a restart).
-        """
-        if joining:
-            for agent, (epoch, seq) in sorted(wanted.items()):
-                if self.fusion.fused_through(agent, epoch) < seq and self._alive(agent):
-                    self._resync(agent, (epoch, seq))
-        if self.loop.pump(lambda: self._maps_in(wanted), self.config.map_wait_s):
-            return
-        for agent, (epoch, seq) in wanted.items():
-            if self.fusion.fused_through(agent, epoch) >= seq or not self._alive(agent):
-                continue
-            self._resync(agent, (epoch, seq))
-
-    def _resync(self, agent: str, want: tuple[int, int]) -> None:
-        """Fuse the snapshot of ``agent``'s own map, asked for by a query."""
-        epoch, seq = want
-        log.info(
-            "resyncing the map of %s (fused %d, wants %d)",
-            agent,
-            self.fusion.fused_through(agent, epoch),
-            seq,
-        )
-        self.admission.resync_due.discard(agent)
-        key = keys.agent_resync_key(self.config.fleet, agent)
-        try:
-            replies = self.bus.query(key, timeout_s=self.config.map_wait_s)
-        except BusError as exc:  # a link outage: the next iteration's wait retries
-            log.warning("resync query to %s failed: %s", agent, exc)
-            return
-        for payload in replies:
-            try:
-                delta = codec.decode(payload, MapDelta)
-                if delta.agent_id != agent or not delta.snapshot:
-                    raise ProtocolError(f"bad resync answer from {agent}")
-                if delta.epoch == epoch:  # another process with this id may answer too
-                    self.fusion.offer(delta)
-            except self.loop.rejects as exc:
-                self.loop.reject(exc, key)
-
-    def _catch_up(self, robots: list[AgentRecord]) -> None:
-        """Resync the agents whose announced map is not all in (lost or dropped deltas)."""
-        for record in robots:
-            fused = self.fusion.fused_through(record.agent_id, record.epoch)
-            if fused < record.last_map_seq or record.agent_id in self.admission.resync_due:
-                self._resync(record.agent_id, (record.epoch, record.last_map_seq))
-
     def _wait_for_fleet(self, stopped: Callable[[], bool]) -> None:
         expected = self.config.expected_agents
         joined = self.loop.pump(
@@ -415,7 +322,7 @@ class ExplorationCoordinator:
                 f"{self.config.join_timeout_s} s"
             )
         live = self._live()
-        self._await_maps(
+        self.maps.await_maps(
             {r.agent_id: (r.epoch, max(r.last_map_seq, 0)) for r in live}, joining=True
         )
         last = max(r.last_iteration for r in live)
@@ -525,7 +432,7 @@ class ExplorationCoordinator:
                 robots = self._await_return(stopped)
                 if not robots:
                     break
-            self._catch_up(robots)
+            self.maps.catch_up(robots)
             self._broadcast_map()
             cells = self._sent.cells
             states = [
@@ -555,7 +462,7 @@ class ExplorationCoordinator:
             missing = sorted(a for a in waiting if a not in self._reports and self._alive(a))
             if missing:
                 log.warning("iteration %d: no report from %s in time", self._iteration, missing)
-            self._await_maps(
+            self.maps.await_maps(
                 {a: (self.agents[a].epoch, r.last_map_seq) for a, r in self._reports.items()}
             )
             self._mission_s.append(self._mission_s[-1] + self._drive_s)

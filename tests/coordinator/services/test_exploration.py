@@ -70,7 +70,7 @@ def test_failed_resync_query_does_not_escape_the_loop() -> None:
     """A resync query that fails (link outage) is logged; the wait returns, the map is unchanged."""
     port = FakePort(answer=_replies([], BusError("session closed")))
     coord = _coordinator(port)
-    coord._await_maps({"u1": (3, 0)})
+    coord.maps.await_maps({"u1": (3, 0)})
     assert port.queries == ["tandem/f/agent/u1/map/resync"]
     assert coord.fusion.fused_through("u1", 3) == -1
     assert (coord.fusion.cells == -1).all()
@@ -84,7 +84,7 @@ def test_resync_answer_that_is_not_a_snapshot_is_rejected() -> None:
         b"\xc1 garbage",
     ]
     coord = _coordinator(FakePort(answer=_replies(replies)))
-    coord._await_maps({"u1": (3, 0)})
+    coord.maps.await_maps({"u1": (3, 0)})
     assert coord.fusion.fused_through("u1", 3) == -1
     assert (coord.fusion.cells == -1).all()
     assert coord.rejected == {"ProtocolError": 2, "DecodeError": 1}
@@ -93,7 +93,7 @@ def test_resync_answer_that_is_not_a_snapshot_is_rejected() -> None:
 def test_resync_snapshot_fills_the_gap() -> None:
     """The agent's snapshot answering a resync is fused through its seq."""
     coord = _coordinator(FakePort(answer=_replies([codec.encode(_delta(snapshot=True))])))
-    coord._await_maps({"u1": (3, 0)})
+    coord.maps.await_maps({"u1": (3, 0)})
     assert coord.fusion.fused_through("u1", 3) == 0
     assert coord.fusion.cells.flat[5] == 100
 
@@ -369,7 +369,7 @@ def test_a_flood_past_a_gap_is_bounded_and_asks_for_a_resync() -> None:
     coord.loop.drain()
     assert coord.fusion.held("u1")[0] < MAX_HELD_DELTAS
     assert "u1" in coord.admission.resync_due
-    coord._catch_up(coord._live())
+    coord.maps.catch_up(coord._live())
     assert port.queries == ["tandem/f/agent/u1/map/resync"]
     assert coord.fusion.fused_through("u1", 3) == MAX_HELD_DELTAS + 5
     assert coord.fusion.held("u1") == (0, 0) and not coord.admission.resync_due

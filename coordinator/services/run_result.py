@@ -1,0 +1,60 @@
+"""What an exploration run reports: per-iteration progress and the run's result."""
+
+from __future__ import annotations
+
+from collections import Counter
+from dataclasses import dataclass, field
+
+import numpy as np
+import numpy.typing as npt
+
+from coordinator.services.admission import AgentRecord
+from protocol.grid import GridGeometry
+
+__all__ = ["IterationInfo", "RunResult"]
+
+
+@dataclass(frozen=True, slots=True, kw_only=True)
+class IterationInfo:
+    """Progress of the run after one iteration."""
+
+    iteration: int
+    known_cells: int
+    frontiers: int
+    live_agents: int
+    cells: npt.NDArray[np.int8] | None = None
+
+
+def _no_cells() -> npt.NDArray[np.uint32]:
+    return np.zeros(0, dtype=np.uint32)
+
+
+@dataclass(slots=True, kw_only=True)
+class RunResult:
+    """Everything a run produced.
+
+    The time series have one entry per map state of this coordinator's run: entry ``j`` is
+    the fused map after ``j`` of its iterations (``j = 0``: the agents' start scans, before
+    the first), so they hold one entry more than ``iteration_times_s``. ``newly_free[j]``
+    holds the flat cell indices that became FREE in entry ``j`` (entry 0: every FREE
+    cell), so the FREE cells after ``j`` iterations are the union of the first ``j + 1``;
+    ``mission_times_s[j]`` is the simulated mission time then: per iteration the longest
+    drive of a reporting agent (its report's vehicle stamp minus its previous one),
+    cumulated. ``first_iteration`` is the iteration number this coordinator started at
+    (not 0 when it continued a run after a restart); ``iterations`` counts from the run's
+    start.
+    """
+
+    completed: bool
+    iterations: int
+    agents: dict[str, AgentRecord]
+    cells: npt.NDArray[np.int8]
+    geometry: GridGeometry
+    iteration_times_s: list[float]
+    allocation_times_s: list[float]
+    rejected: Counter[str]
+    wall_time_s: float
+    frontier_cells: npt.NDArray[np.int64]
+    mission_times_s: list[float] = field(default_factory=lambda: [0.0])
+    newly_free: list[npt.NDArray[np.uint32]] = field(default_factory=lambda: [_no_cells()])
+    first_iteration: int = 0
