@@ -49,6 +49,7 @@ from protocol.messages import (
     CoordStatus,
     Message,
     Refusal,
+    is_world_id,
 )
 from protocol.port import BusPort
 
@@ -84,7 +85,7 @@ class AgentConfig:
         keys.check_chunk(self.fleet, "fleet")
         if self.kind not in AGENT_KINDS:
             raise AgentConfigError(f"kind must be one of {AGENT_KINDS}, got {self.kind!r}")
-        if len(self.world_id) > 64 or not all(c in "0123456789abcdef" for c in self.world_id):
+        if not is_world_id(self.world_id):
             raise AgentConfigError(
                 f"world_id must be a lowercase hex fingerprint of at most 64 digits ('' = not "
                 f"checked), got {self.world_id!r}"

@@ -62,6 +62,7 @@ from protocol.messages import (
     MapDelta,
     Report,
     RunState,
+    is_world_id,
 )
 from protocol.port import BusPort, PendingQuery
 
@@ -110,7 +111,7 @@ class CoordinatorConfig:
             value = getattr(self, name)
             if not (math.isfinite(value) and value > 0):
                 raise CoordinatorError(f"{name} must be > 0, got {value}")
-        if len(self.world_id) > 64 or not all(c in "0123456789abcdef" for c in self.world_id):
+        if not is_world_id(self.world_id):
             raise CoordinatorError(
                 f"world_id must be a lowercase hex fingerprint of at most 64 digits ('' = not "
                 f"checked), got {self.world_id!r}"

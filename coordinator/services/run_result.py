@@ -25,10 +25,6 @@ class IterationInfo:
     cells: npt.NDArray[np.int8] | None = None
 
 
-def _no_cells() -> npt.NDArray[np.uint32]:
-    return np.zeros(0, dtype=np.uint32)
-
-
 @dataclass(slots=True, kw_only=True)
 class RunResult:
     """Everything a run produced.
@@ -42,7 +38,7 @@ class RunResult:
     drive of a reporting agent (its report's vehicle stamp minus its previous one),
     cumulated. ``first_iteration`` is the iteration number this coordinator started at
     (not 0 when it continued a run after a restart); ``iterations`` counts from the run's
-    start.
+    start. The series are empty in a result that did not record them (an older file).
     """
 
     completed: bool
@@ -55,6 +51,6 @@ class RunResult:
     rejected: Counter[str]
     wall_time_s: float
     frontier_cells: npt.NDArray[np.int64]
-    mission_times_s: list[float] = field(default_factory=lambda: [0.0])
-    newly_free: list[npt.NDArray[np.uint32]] = field(default_factory=lambda: [_no_cells()])
+    mission_times_s: list[float] = field(default_factory=list)
+    newly_free: list[npt.NDArray[np.uint32]] = field(default_factory=list)
     first_iteration: int = 0

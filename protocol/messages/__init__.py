@@ -27,6 +27,7 @@ from protocol.messages.fleet import (
     Refusal,
     RefusalReason,
     RunState,
+    is_world_id,
 )
 from protocol.messages.inspection import InspectionReport, Route
 from protocol.messages.mapping import LAYERS, MAX_DELTA_CELLS, Layer, MapDelta
@@ -62,6 +63,7 @@ __all__ = [
     "Route",
     "RunState",
     "TrackRound",
+    "is_world_id",
 ]
 
 Message = (

@@ -45,8 +45,13 @@ class Pose:
             raise FieldError("frame must be a non-empty frame name such as 'map'")
 
 
+def is_world_id(value: str) -> bool:
+    """Whether ``value`` can be a world fingerprint: '' or 1-MAX_WORLD_ID lowercase hex."""
+    return len(value) <= MAX_WORLD_ID and all(c in "0123456789abcdef" for c in value)
+
+
 def _check_world_id(world_id: str) -> None:
-    if len(world_id) > MAX_WORLD_ID or not all(c in "0123456789abcdef" for c in world_id):
+    if not is_world_id(world_id):
         raise FieldError(
             f"world_id must be at most {MAX_WORLD_ID} lowercase hex digits ('' = unchecked), "
             f"got {world_id[:80]!r}"
