@@ -2,25 +2,38 @@
 
 * GridPlanner.distances_from (scipy csgraph Dijkstra) vs networkx Dijkstra on the same graph;
 * find_frontiers on a half-explored map vs a per-cell Python scan for frontier cells;
-* LaserScanner.scan (vectorised grid walk) vs one ray at a time in Python.
+* LaserScanner.scan (vectorised grid walk) vs one ray at a time in Python;
+* the coarse planner's parts against the exact planner's on a warehouse of ``--cells`` cells
+  (``bench_scale.warehouse``, default 1.7 M): inflation (disc rectangles vs the distance
+  transform), the grids' update after a local change vs a rebuild, frontiers (tracker vs
+  ``find_frontiers``), and one distance field from a robot: scipy.sparse.csgraph on the block
+  graph (the one used), scikit-image's ``graph.MCP_Geometric`` and scikit-fmm on the block
+  grid (when installed), against the exact fine-grid Dijkstra.
 
-Run: ``python benchmarks/bench_planning.py``. Prints milliseconds (best of several runs)
-and the speed-up over each baseline.
+Run: ``python benchmarks/bench_planning.py [--cells N]``. Prints milliseconds (median of
+interleaved repeats; the machine may be shared) and the speed-up over each baseline.
 """
 
 from __future__ import annotations
 
+import argparse
 import math
+import statistics
+import sys
 import time
 from collections.abc import Callable
+from pathlib import Path
 
 import networkx as nx
 import numpy as np
 import numpy.typing as npt
+from scipy.sparse.csgraph import dijkstra
 
-from coordinator.frontiers import find_frontiers
+from coordinator.frontiers import FrontierTracker, find_frontiers
+from gridmap.coarse_planner import CoarsePlanner
 from gridmap.occupancy import OccupancyMap
 from gridmap.planning import GridPlanner, traversable
+from gridmap.traversability import inflate
 from protocol.grid import FREE, OCCUPIED, UNKNOWN
 from sims.laser import LaserConfig, LaserScanner
 from sims.worlds import load_world
@@ -135,12 +148,111 @@ def bench_laser(truth: OccupancyMap) -> None:
     report("LaserScanner.scan vs per-ray Python walk", ours, base)
 
 
+def median_ms(actions: dict[str, Callable[[], object]], repeat: int = 5) -> dict[str, float]:
+    """Median wall time (ms) of each action over ``repeat`` interleaved rounds."""
+    times: dict[str, list[float]] = {name: [] for name in actions}
+    for _ in range(repeat):
+        for name, action in actions.items():
+            start = time.perf_counter()
+            action()
+            times[name].append(time.perf_counter() - start)
+    return {name: 1e3 * statistics.median(values) for name, values in times.items()}
+
+
+def half_explored(truth: OccupancyMap) -> npt.NDArray[np.int8]:
+    """The map with its right half unknown."""
+    cells = truth.cells.copy()
+    cells[:, cells.shape[1] // 2 :] = UNKNOWN
+    return cells
+
+
+def bench_coarse(truth: OccupancyMap, repeat: int) -> None:
+    """The coarse planner's parts against the exact planner's on one map."""
+    geo = truth.geometry
+    cells = half_explored(truth)
+    print(f"warehouse {geo.width} x {geo.height} = {geo.size} cells, half explored")
+    t = median_ms({
+        "edt": lambda: traversable(cells, geo, 0.2),
+        "disc": lambda: inflate(cells, geo.resolution_m, 0.2),
+    }, repeat)  # fmt: skip
+    report("inflate (disc rectangles) vs traversable (EDT)", t["disc"], t["edt"])
+    planner = CoarsePlanner(geo, 0.2)
+    planner.update(cells)
+    passable = traversable(cells, geo, 0.2)
+    rng = np.random.default_rng(0)
+    free = np.argwhere(passable)
+    iy, ix = (int(v) for v in free[len(free) // 3])
+    changed = [cells.copy() for _ in range(repeat + 1)]
+    unknown = np.argwhere(cells == UNKNOWN)
+    for i, version in enumerate(changed):  # an 8 m scan's worth of new cells per version
+        y, x = (int(v) for v in unknown[rng.integers(len(unknown))])
+        version[max(y - 160, 0) : y + 160, max(x - 160, 0) : x + 160] = truth.cells[
+            max(y - 160, 0) : y + 160, max(x - 160, 0) : x + 160
+        ]
+        if i:
+            np.maximum(version, changed[i - 1], out=version)
+    versions = iter(changed)
+    t = median_ms({
+        "rebuild": lambda: GridPlanner(traversable(cells, geo, 0.2), geo.resolution_m),
+        "update": lambda: planner.update(next(versions)),
+    }, repeat)  # fmt: skip
+    report("coarse grids update (8 m patch) vs fine rebuild", t["update"], t["rebuild"])
+    tracker = FrontierTracker(geo)
+    tracker.update(cells, passable, [(slice(0, geo.height), slice(0, geo.width))])
+    window = [(slice(iy - 160, iy + 160), slice(ix - 160, ix + 160))]
+    t = median_ms({
+        "full": lambda: find_frontiers(cells, geo, passable),
+        "tracked": lambda: tracker.update(cells, passable, window),
+    }, repeat)  # fmt: skip
+    report("FrontierTracker (one window) vs find_frontiers", t["tracked"], t["full"])
+    planner.update(cells)
+    fine = GridPlanner(passable, geo.resolution_m)
+    coarse = planner.coarse
+    blocks = np.zeros((coarse.by_count, coarse.bx_count), dtype=bool)
+    first = coarse.node_block[coarse.node_part == 1]
+    blocks.flat[first] = True  # blocks with a passable part (MCP and FMM need a grid)
+    start_block = (iy // coarse.k, ix // coarse.k)
+    actions: dict[str, Callable[[], object]] = {
+        "exact": lambda: fine.distances_from((ix, iy)),
+        "csgraph": lambda: planner.distances([(ix, iy)]),
+        "csgraph raw": lambda: dijkstra(coarse.graph, indices=int(coarse.node_of(ix, iy))),
+    }
+    try:
+        from skimage.graph import MCP_Geometric  # type: ignore[import-not-found, unused-ignore]
+
+        costs = np.where(blocks, 1.0, np.inf)
+        actions["mcp"] = lambda: MCP_Geometric(costs).find_costs([start_block])
+    except ImportError:
+        print("(scikit-image not installed: MCP skipped)")
+    try:
+        import skfmm  # type: ignore[import-untyped, import-not-found, unused-ignore]
+
+        phi = np.ones(blocks.shape)
+        phi[start_block] = -1
+        mask = ~blocks
+        actions["fmm"] = lambda: skfmm.distance(np.ma.MaskedArray(phi, mask), dx=coarse.cell_m)
+    except ImportError:
+        print("(scikit-fmm not installed: FMM skipped)")
+    t = median_ms(actions, repeat)
+    for name in ("csgraph", "csgraph raw", "mcp", "fmm"):
+        if name in t:
+            report(f"distance field: {name} (blocks) vs exact fine", t[name], t["exact"])
+
+
 def main() -> None:
-    """Run every benchmark on the built-in depot world (0.05 m cells)."""
+    """Run every benchmark on the built-in depot world (0.05 m cells), then a warehouse."""
+    parser = argparse.ArgumentParser(description=__doc__)
+    parser.add_argument("--cells", type=int, default=1_700_000, help="warehouse cells")
+    parser.add_argument("--repeat", type=int, default=5, help="interleaved repeats")
+    args = parser.parse_args()
     truth = load_world("nav2_depot")
     bench_planner(truth)
     bench_frontiers(truth)
     bench_laser(truth)
+    sys.path.insert(0, str(Path(__file__).resolve().parent))
+    from bench_scale import warehouse
+
+    bench_coarse(warehouse(args.cells), args.repeat)
 
 
 if __name__ == "__main__":
