@@ -443,3 +443,31 @@ def test_track_solve_prints_a_result_line(
     instance = SATA_DATA / "t50" / "t50d2" / "4_50_2" / "output_1.txt"
     assert sim_main(["track-solve", str(instance), "--json", str(out)]) == 0
     assert "targets covered" in capsys.readouterr().out
+
+
+@pytest.mark.parametrize("command", ["coordinator", "agent"])
+def test_a_process_waiting_for_its_fleet_stops_on_sigint(command: str, tmp_path: Path) -> None:
+    """A coordinator waiting for agents, or an agent waiting for its router, exits 130
+    within two seconds of Ctrl-C."""
+    from sims.endpoints import free_loopback_endpoint
+
+    world = str(write_two_rooms(tmp_path))
+    endpoint = free_loopback_endpoint()
+    argv = {
+        "coordinator": ["--world", world, "--expect", "2", "-l", endpoint],
+        "agent": ["--id", "ugv1", "--world", world, "--start=1.0,1.5", "-e", endpoint],
+    }[command]
+    proc = subprocess.Popen(
+        [sys.executable, "-m", f"cli.{command}", *argv],
+        env=_env(),
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+    )
+    time.sleep(3.0)  # imports done, now waiting
+    assert proc.poll() is None
+    sent = time.monotonic()
+    proc.send_signal(signal.SIGINT)
+    _, err = proc.communicate(timeout=10)
+    assert proc.returncode == 130, err.decode()
+    assert time.monotonic() - sent < 2.0
+    assert b"Traceback" not in err
