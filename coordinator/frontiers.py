@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
@@ -139,23 +140,35 @@ def find_frontiers(
     bounds = np.searchsorted(flat_labels[by_label], np.arange(1, count + 2))
     members_list = [by_label[bounds[i] : bounds[i + 1]] for i in range(count)]
     members_list.sort(key=lambda m: int(m[0]))
+
+    def snap(
+        iy: npt.NDArray[np.int64], ix: npt.NDArray[np.int64]
+    ) -> tuple[npt.NDArray[np.float64], npt.NDArray[np.int64], npt.NDArray[np.int64]]:
+        return snap_distance[iy, ix], nearest[0, iy, ix], nearest[1, iy, ix]
+
     return _frontiers(
         members_list,
         geometry,
-        snap_distance=snap_distance,
-        nearest=nearest,
+        snap=snap,
         min_size_cells=min_size_cells,
         goal_spacing_m=goal_spacing_m,
         snap_radius_m=snap_radius_m,
     )
 
 
+#: For frontier cells ``(iy, ix)``: distance (m) to the nearest passable cell, and its row
+#: and column.
+Snap = Callable[
+    [npt.NDArray[np.int64], npt.NDArray[np.int64]],
+    tuple[npt.NDArray[np.float64], npt.NDArray[np.int64], npt.NDArray[np.int64]],
+]
+
+
 def _frontiers(
     members_list: list[npt.NDArray[np.int64]],
     geometry: GridGeometry,
     *,
-    snap_distance: npt.NDArray[np.float64],
-    nearest: npt.NDArray[np.intp],
+    snap: Snap,
     min_size_cells: int,
     goal_spacing_m: float,
     snap_radius_m: float,
@@ -170,8 +183,7 @@ def _frontiers(
         goals = _goals(
             ix,
             iy,
-            snap_distance=snap_distance,
-            nearest=nearest,
+            snap=snap(iy, ix),
             res=res,
             spacing_m=goal_spacing_m,
             snap_radius_m=snap_radius_m,
@@ -231,6 +243,10 @@ def cluster_cells(flat: npt.NDArray[np.int64], width: int) -> list[npt.NDArray[n
     return groups
 
 
+#: Offset marking "no passable cell within the snap reach".
+_FAR = np.iinfo(np.int16).max
+
+
 class FrontierTracker:
     """:func:`find_frontiers` for a changing map, recomputing around changed cells.
 
@@ -258,8 +274,9 @@ class FrontierTracker:
         self.snap_radius_m = snap_radius_m
         shape = (geometry.height, geometry.width)
         self.mask = np.zeros(shape, dtype=bool)
-        self._snap_distance = np.full(shape, np.inf)
-        self._nearest = np.zeros((2, *shape), dtype=np.intp)
+        #: Offset (rows, columns) of the nearest passable cell, _FAR beyond the snap reach:
+        #: 4 bytes a cell instead of a distance and two indices.
+        self._offset = np.full((2, *shape), _FAR, dtype=np.int16)
         self._previous: dict[int, Frontier] = {}
         #: Cells beyond which a passable cell cannot be a snap target.
         self._snap_cells = math.ceil(snap_radius_m / geometry.resolution_m) + 1
@@ -299,14 +316,18 @@ class FrontierTracker:
             p0, p1 = max(t0 - m, 0), min(t1 + m, width)
             near = passable[q0:q1, p0:p1]
             if near.any():
-                distance, index = ndimage.distance_transform_edt(
-                    ~near, sampling=res, return_indices=True
+                index = ndimage.distance_transform_edt(
+                    ~near, sampling=res, return_distances=False, return_indices=True
                 )
-                self._snap_distance[s0:s1, t0:t1] = distance[s0 - q0 : s1 - q0, t0 - p0 : t1 - p0]
-                self._nearest[0, s0:s1, t0:t1] = index[0, s0 - q0 : s1 - q0, t0 - p0 : t1 - p0] + q0
-                self._nearest[1, s0:s1, t0:t1] = index[1, s0 - q0 : s1 - q0, t0 - p0 : t1 - p0] + p0
+                rows_at = np.arange(s0, s1)[:, None]
+                cols_at = np.arange(t0, t1)[None, :]
+                dy = index[0, s0 - q0 : s1 - q0, t0 - p0 : t1 - p0] + q0 - rows_at
+                dx = index[1, s0 - q0 : s1 - q0, t0 - p0 : t1 - p0] + p0 - cols_at
+                far = (np.abs(dy) > m) | (np.abs(dx) > m)
+                self._offset[0, s0:s1, t0:t1] = np.where(far, _FAR, dy)
+                self._offset[1, s0:s1, t0:t1] = np.where(far, _FAR, dx)
             else:
-                self._snap_distance[s0:s1, t0:t1] = np.inf
+                self._offset[:, s0:s1, t0:t1] = _FAR
         groups = cluster_cells(np.flatnonzero(self.mask), width)
         # A group with the same cells as before and no window near it keeps its goals.
         touched = np.zeros(expected, dtype=bool)
@@ -332,8 +353,7 @@ class FrontierTracker:
             for f in _frontiers(
                 changed_groups,
                 self.geometry,
-                snap_distance=self._snap_distance,
-                nearest=self._nearest,
+                snap=self._snap,
                 min_size_cells=self.min_size_cells,
                 goal_spacing_m=self.goal_spacing_m,
                 snap_radius_m=self.snap_radius_m,
@@ -346,13 +366,24 @@ class FrontierTracker:
         self._previous = {int(f.cells[0, 1]) * width + int(f.cells[0, 0]): f for f in frontiers}
         return frontiers
 
+    def _snap(
+        self, iy: npt.NDArray[np.int64], ix: npt.NDArray[np.int64]
+    ) -> tuple[npt.NDArray[np.float64], npt.NDArray[np.int64], npt.NDArray[np.int64]]:
+        """Nearest passable cells of frontier cells, measured as find_frontiers measures them
+        (the distance transform's own formula, so the snap radius cuts at the same cells)."""
+        dy = self._offset[0, iy, ix].astype(np.int64)
+        dx = self._offset[1, iy, ix].astype(np.int64)
+        res = self.geometry.resolution_m
+        distance = np.sqrt((dy.astype(np.float64) * res) ** 2 + (dx.astype(np.float64) * res) ** 2)
+        distance[dy == _FAR] = np.inf
+        return distance, iy + dy, ix + dx
+
 
 def _goals(
     ix: npt.NDArray[np.int64],
     iy: npt.NDArray[np.int64],
     *,
-    snap_distance: npt.NDArray[np.float64],
-    nearest: npt.NDArray[np.intp],
+    snap: tuple[npt.NDArray[np.float64], npt.NDArray[np.int64], npt.NDArray[np.int64]],
     res: float,
     spacing_m: float,
     snap_radius_m: float,
@@ -362,15 +393,17 @@ def _goals(
     Cells are visited in flat-index order; a cell is sampled when it is at least the spacing
     from every earlier sample, so every snappable cell ends up within the spacing of one.
     """
-    snappable = snap_distance[iy, ix] <= snap_radius_m
+    snap_distance, near_y, near_x = snap
+    snappable = snap_distance <= snap_radius_m
     ix, iy = ix[snappable], iy[snappable]
+    near_y, near_x = near_y[snappable], near_x[snappable]
     if ix.size == 0:
         return ()
     gap = np.full(ix.size, np.inf)
     goals: list[tuple[int, int]] = []
     pick = 0
     while True:
-        goal = (int(nearest[1, iy[pick], ix[pick]]), int(nearest[0, iy[pick], ix[pick]]))
+        goal = (int(near_x[pick]), int(near_y[pick]))
         if goal not in goals:
             goals.append(goal)
         gap = np.minimum(gap, res * np.hypot(ix - ix[pick], iy - iy[pick]))
