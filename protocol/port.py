@@ -9,6 +9,8 @@ callbacks only enqueue). Nothing here imports ``zenoh``.
 from __future__ import annotations
 
 import queue
+import threading
+from collections import Counter
 from typing import Literal, NamedTuple, Protocol
 
 QosClass = Literal["pose", "map", "control", "bulk"]
@@ -51,22 +53,70 @@ class Envelope(NamedTuple):
     query: PendingQuery | None = None
 
 
-class Inbox:
-    """An unbounded thread-safe FIFO of envelopes, filled by callbacks, drained by one owner."""
+#: Envelopes of one key expression that may wait in an Inbox.
+MAX_PENDING_PER_KEY = 1024
+#: Payload bytes of one key expression that may wait in an Inbox (one envelope is always
+#: admitted, however large, so a single full-map delta still gets through).
+MAX_PENDING_BYTES_PER_KEY = 64 * 2**20
 
-    def __init__(self) -> None:
+
+class Inbox:
+    """A thread-safe FIFO of envelopes, filled by callbacks, drained by one owner.
+
+    Bounded per sender: at most ``max_per_key`` envelopes and ``max_bytes_per_key`` payload
+    bytes of one key expression wait at a time; more from that key are dropped and counted
+    in ``dropped`` (by key), so a flooding sender cannot grow the owner's memory without
+    bound while the others still get through. A dropped map delta shows as a gap that the
+    receiver repairs by a resync.
+    """
+
+    def __init__(
+        self,
+        max_per_key: int = MAX_PENDING_PER_KEY,
+        max_bytes_per_key: int = MAX_PENDING_BYTES_PER_KEY,
+    ) -> None:
+        if max_per_key < 1 or max_bytes_per_key < 1:
+            raise ValueError("an inbox needs room for at least one envelope of one byte per key")
+        self.max_per_key = max_per_key
+        self.max_bytes_per_key = max_bytes_per_key
+        self.dropped: Counter[str] = Counter()
         self._queue: queue.SimpleQueue[Envelope] = queue.SimpleQueue()
+        self._pending: Counter[str] = Counter()
+        self._bytes: Counter[str] = Counter()
+        self._lock = threading.Lock()
 
     def push(self, envelope: Envelope) -> None:
-        """Enqueue (never blocks)."""
+        """Enqueue, or drop if this sender already has its share waiting (never blocks)."""
+        key, size = envelope.key, len(envelope.payload)
+        with self._lock:
+            waiting = self._pending[key]
+            if waiting and (
+                waiting >= self.max_per_key or self._bytes[key] + size > self.max_bytes_per_key
+            ):
+                self.dropped[key] += 1
+                return
+            self._pending[key] = waiting + 1
+            self._bytes[key] += size
         self._queue.put(envelope)
+
+    def _taken(self, envelope: Envelope) -> Envelope:
+        key = envelope.key
+        with self._lock:
+            left = self._pending[key] - 1
+            if left:
+                self._pending[key] = left
+                self._bytes[key] -= len(envelope.payload)
+            else:
+                del self._pending[key]
+                del self._bytes[key]
+        return envelope
 
     def get(self, timeout_s: float | None) -> Envelope | None:
         """The next envelope, or None after ``timeout_s`` (0: do not wait)."""
         try:
             if timeout_s is not None and timeout_s <= 0:
-                return self._queue.get_nowait()
-            return self._queue.get(timeout=timeout_s)
+                return self._taken(self._queue.get_nowait())
+            return self._taken(self._queue.get(timeout=timeout_s))
         except queue.Empty:
             return None
 
@@ -75,7 +125,7 @@ class Inbox:
         items: list[Envelope] = []
         while True:
             try:
-                items.append(self._queue.get_nowait())
+                items.append(self._taken(self._queue.get_nowait()))
             except queue.Empty:
                 return items
 
