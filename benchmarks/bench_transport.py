@@ -80,7 +80,7 @@ def adapter_rate(count: int, payload: bytes, *, path: str, with_codec: bool) -> 
         Bus(BusConfig(mode="router", listen=(ep,))) as router,
         Bus(BusConfig(mode="client", connect=(ep,))) as client,
     ):
-        inbox = Inbox()
+        inbox = Inbox(max_per_key=count)  # the rate of the path, not its per-sender cap
         stream = router.stream(KEY) if path == "stream" else None
         if stream is None:
             router.subscribe(KEY, inbox, "pose")
