@@ -103,8 +103,10 @@ def build_summary(
         "total_distance_m": round(sum(r.distance_m for r in result.agents.values()), 6),
         "agents": agents,
         "coverage": {"floor": None if truth is None else floor_coverage(result, truth)},
-        "mission_time_s": round(result.mission_times_s[-1], 6),
-        "coverage_over_time": None if truth is None else coverage_over_time(result, truth),
+        "mission_time_s": round(result.mission_times_s[-1], 6) if result.mission_times_s else None,
+        "coverage_over_time": (
+            None if truth is None or not result.newly_free else coverage_over_time(result, truth)
+        ),
         "iteration_time_s": _stats(result.iteration_times_s),
         "allocation_time_s": _stats(result.allocation_times_s),
         "wall_time_s": result.wall_time_s,
