@@ -55,9 +55,10 @@ class Envelope(NamedTuple):
 
 #: Envelopes of one key expression that may wait in an Inbox.
 MAX_PENDING_PER_KEY = 1024
-#: Payload bytes of one key expression that may wait in an Inbox (one envelope is always
-#: admitted, however large, so a single full-map delta still gets through).
-MAX_PENDING_BYTES_PER_KEY = 64 * 2**20
+#: Payload bytes of one key expression that may wait in an Inbox: three of the largest map
+#: deltas the codec accepts (16M cells, ~80 MB); one envelope is always admitted, however
+#: large, so that the decoder (not the inbox) rejects an oversized one, by its kind.
+MAX_PENDING_BYTES_PER_KEY = 256 * 2**20
 
 
 class Inbox:
