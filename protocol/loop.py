@@ -103,6 +103,7 @@ class OwnerLoop:
         self.rejected: Counter[str] = Counter()
         self.presence = Presence()
         self.inbox = Inbox()
+        self._overflow_seen = 0
         self.rejects = rejects
         self._poll_s = poll_s
         self._samples: dict[str, SampleHandler] = {}
@@ -239,13 +240,28 @@ class OwnerLoop:
     def step(self, timeout_s: float) -> bool:
         """Handle the next envelope, waiting at most ``timeout_s``; False if none came."""
         envelope = self.inbox.get(timeout_s)
+        self._count_overflow()
         if envelope is None:
             return False
         self.handle(envelope)
         return True
 
+    def _count_overflow(self) -> None:
+        """Envelopes the inbox dropped (a sender over its share) count as rejections."""
+        dropped = sum(self.inbox.dropped.values())
+        if dropped > self._overflow_seen:
+            if self._overflow_seen == 0:
+                log.warning(
+                    "%s: a sender floods its inbox share; dropped so far: %s",
+                    self.name,
+                    dict(self.inbox.dropped),
+                )
+            self.rejected["InboxOverflow"] += dropped - self._overflow_seen
+            self._overflow_seen = dropped
+
     def drain(self) -> int:
         """Handle everything queued now, without waiting; return how many."""
+        self._count_overflow()
         envelopes = self.inbox.drain()
         for envelope in envelopes:
             self.handle(envelope)

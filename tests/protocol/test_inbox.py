@@ -50,3 +50,18 @@ def test_an_inbox_needs_room() -> None:
     """A zero cap is a configuration error, not a silent black hole."""
     with pytest.raises(ValueError, match="room"):
         Inbox(max_per_key=0)
+
+
+def test_the_owner_loop_counts_inbox_drops_as_rejections() -> None:
+    """Envelopes dropped by the inbox show in the loop's rejections as InboxOverflow."""
+    from protocol.loop import OwnerLoop
+    from tests.protocol.fake_port import FakePort
+
+    loop = OwnerLoop(FakePort(), name="test")
+    loop.inbox = Inbox(max_per_key=1)
+    seen: list[bytes] = []
+    loop.subscribe("k", lambda key, payload: seen.append(payload))
+    for _ in range(4):
+        loop.inbox.push(Envelope("k", "sample", "k", b"x"))
+    loop.drain()
+    assert loop.rejected["InboxOverflow"] == 3
