@@ -177,14 +177,26 @@ def _goals(
     blacklist_xy: Sequence[tuple[float, float]],
     radius_m: float,
 ) -> list[Goal]:
-    goals: list[Goal] = []
-    for frontier in frontiers:
-        for cell in frontier.goals:
-            xy = geometry.cell_to_world(*cell)
-            if any(math.dist(xy, b) <= radius_m for b in blacklist_xy):
-                continue
-            goals.append(Goal(frontier_id=frontier.id, cell=cell, xy_m=xy))
-    return goals
+    """The frontiers' goals, less those within ``radius_m`` of a blacklisted point."""
+    candidates = [
+        (frontier.id, cell, geometry.cell_to_world(*cell))
+        for frontier in frontiers
+        for cell in frontier.goals
+    ]
+    banned: npt.NDArray[np.bool_] = np.zeros(len(candidates), dtype=bool)
+    if candidates and blacklist_xy:
+        xy = np.array([c[2] for c in candidates])
+        black = np.asarray(blacklist_xy, dtype=np.float64)
+        gap = np.hypot(xy[:, None, 0] - black[None, :, 0], xy[:, None, 1] - black[None, :, 1])
+        banned = np.asarray((gap <= radius_m).any(axis=1))
+        # Decide pairs at the boundary with math.dist itself, as the rule is written.
+        for i in np.unique(np.argwhere(np.abs(gap - radius_m) <= 1e-9)[:, 0]):
+            banned[i] = any(math.dist(candidates[i][2], b) <= radius_m for b in blacklist_xy)
+    return [
+        Goal(frontier_id=fid, cell=cell, xy_m=xy_m)
+        for (fid, cell, xy_m), ban in zip(candidates, banned.tolist(), strict=True)
+        if not ban
+    ]
 
 
 def _timings(*marks: float) -> dict[str, float]:

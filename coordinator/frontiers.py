@@ -361,7 +361,8 @@ class FrontierTracker:
         }
         found.update(kept)
         frontiers = [
-            dataclasses.replace(found[first], id=i) for i, first in enumerate(sorted(found))
+            found[first] if found[first].id == i else dataclasses.replace(found[first], id=i)
+            for i, first in enumerate(sorted(found))
         ]
         self._previous = {int(f.cells[0, 1]) * width + int(f.cells[0, 0]): f for f in frontiers}
         return frontiers

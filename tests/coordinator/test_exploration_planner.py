@@ -9,6 +9,8 @@ from pathlib import Path
 import numpy as np
 import numpy.typing as npt
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from coordinator.allocation import NearestAllocator
 from coordinator.errors import CoordinatorError
@@ -18,10 +20,11 @@ from coordinator.exploration import (
     ExactIterationPlanner,
     ExplorationConfig,
     RobotState,
+    _goals,
     make_planner,
     plan_iteration,
 )
-from coordinator.frontiers import find_frontiers
+from coordinator.frontiers import Frontier, find_frontiers
 from gridmap.planning import GridPlanner, start_cell, traversable
 from protocol.grid import UNKNOWN, GridGeometry
 from sims.laser import LaserConfig, LaserScanner
@@ -184,3 +187,25 @@ def test_no_goal_means_no_path() -> None:
         plan = plan_iteration(cells, geometry, robots, allocator=NearestAllocator(), config=config)
         assert not plan.any_reachable
         assert plan.path_for("ugv1") is None
+
+
+@settings(max_examples=60, deadline=None)
+@given(
+    cells=st.lists(st.tuples(st.integers(0, 30), st.integers(0, 30)), min_size=1, max_size=30),
+    black=st.lists(st.tuples(st.integers(0, 30), st.integers(0, 30)), max_size=10),
+    radius=st.sampled_from([0.0, 0.1, 0.5, 0.7071067811865476, 1.0]),
+)
+def test_blacklist_filter_is_the_math_dist_rule(
+    cells: list[tuple[int, int]], black: list[tuple[int, int]], radius: float
+) -> None:
+    """Goals are dropped exactly when math.dist to a blacklisted point is <= the radius."""
+    geometry = GridGeometry(width=31, height=31, resolution_m=0.1)
+    frontier = Frontier(id=0, cells=np.array(cells), centroid_xy=(0.0, 0.0), goals=tuple(cells))
+    blacklist = [geometry.cell_to_world(*b) for b in black]
+    kept = [g.cell for g in _goals([frontier], geometry, blacklist, radius)]
+    expected = [
+        c
+        for c in cells
+        if not any(math.dist(geometry.cell_to_world(*c), b) <= radius for b in blacklist)
+    ]
+    assert kept == expected
