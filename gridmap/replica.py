@@ -185,11 +185,6 @@ class MapReplica:
         live = [t for t in tracks if t is not None]
         return sum(len(t.held) for t in live), sum(t.held_cells for t in live)
 
-    def epoch_of(self, sender: str) -> int | None:
-        """The newest epoch seen from ``sender`` (None: nothing yet)."""
-        track = self._tracks.get(sender)
-        return None if track is None else track.epoch
-
     def _join(self, delta: MapDelta) -> None:
         idx = delta.indices
         if idx.size:
