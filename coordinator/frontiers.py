@@ -13,7 +13,6 @@ cells are grouped as a sparse graph of the frontier cells alone.
 
 from __future__ import annotations
 
-import dataclasses
 import math
 from collections.abc import Callable
 from dataclasses import dataclass
@@ -176,14 +175,21 @@ def _frontiers(
     """Frontiers from groups of flat cell indices (each increasing), in the given order."""
     res = geometry.resolution_m
     frontiers: list[Frontier] = []
-    for members in members_list:
-        if members.size < min_size_cells:
-            continue
-        iy, ix = np.divmod(members, geometry.width)
+    big = [m for m in members_list if m.size >= min_size_cells]
+    if not big:
+        return frontiers
+    # One snap lookup for the cells of every frontier, then cut per frontier.
+    every = np.concatenate(big)
+    all_iy, all_ix = np.divmod(every, geometry.width)
+    distance, near_y, near_x = snap(all_iy, all_ix)
+    ends = np.cumsum([m.size for m in big])
+    for members, stop in zip(big, ends.tolist(), strict=True):
+        start = stop - members.size
+        iy, ix = all_iy[start:stop], all_ix[start:stop]
         goals = _goals(
             ix,
             iy,
-            snap=snap(iy, ix),
+            snap=(distance[start:stop], near_y[start:stop], near_x[start:stop]),
             res=res,
             spacing_m=goal_spacing_m,
             snap_radius_m=snap_radius_m,
@@ -243,6 +249,15 @@ def cluster_cells(flat: npt.NDArray[np.int64], width: int) -> list[npt.NDArray[n
     return groups
 
 
+def _renumbered(frontier: Frontier, new_id: int) -> Frontier:
+    """``frontier`` with another id, sharing its (read-only) cell array."""
+    result: Frontier = object.__new__(Frontier)
+    for name in ("cells", "centroid_xy", "goals"):
+        object.__setattr__(result, name, getattr(frontier, name))
+    object.__setattr__(result, "id", new_id)
+    return result
+
+
 #: Offset marking "no passable cell within the snap reach".
 _FAR = np.iinfo(np.int16).max
 
@@ -277,7 +292,9 @@ class FrontierTracker:
         #: Offset (rows, columns) of the nearest passable cell, _FAR beyond the snap reach:
         #: 4 bytes a cell instead of a distance and two indices.
         self._offset = np.full((2, *shape), _FAR, dtype=np.int16)
+        #: Last frontiers by first flat cell, and the groups that gave no frontier.
         self._previous: dict[int, Frontier] = {}
+        self._dropped: dict[int, npt.NDArray[np.int64]] = {}
         #: Cells beyond which a passable cell cannot be a snap target.
         self._snap_cells = math.ceil(snap_radius_m / geometry.resolution_m) + 1
 
@@ -337,15 +354,25 @@ class FrontierTracker:
             ] = True
         changed_groups: list[npt.NDArray[np.int64]] = []
         kept: dict[int, Frontier] = {}
+        dropped: dict[int, npt.NDArray[np.int64]] = {}
         for members in groups:
-            old = self._previous.get(int(members[0]))
+            first = int(members[0])
+            old = self._previous.get(first)
+            old_cells = (
+                old.cells[:, 1] * width + old.cells[:, 0]
+                if old is not None
+                else self._dropped.get(first)
+            )
             if (
-                old is not None
-                and old.cells.shape[0] == members.size
+                old_cells is not None
+                and old_cells.size == members.size
                 and not touched.flat[members].any()
-                and np.array_equal(old.cells[:, 1] * width + old.cells[:, 0], members)
+                and np.array_equal(old_cells, members)
             ):
-                kept[int(members[0])] = old
+                if old is not None:
+                    kept[first] = old
+                else:
+                    dropped[first] = members  # still too small or out of the robot's reach
             else:
                 changed_groups.append(members)
         found = {
@@ -359,12 +386,16 @@ class FrontierTracker:
                 snap_radius_m=self.snap_radius_m,
             )
         }
+        for members in changed_groups:
+            if int(members[0]) not in found:
+                dropped[int(members[0])] = members
         found.update(kept)
         frontiers = [
-            found[first] if found[first].id == i else dataclasses.replace(found[first], id=i)
+            found[first] if found[first].id == i else _renumbered(found[first], i)
             for i, first in enumerate(sorted(found))
         ]
         self._previous = {int(f.cells[0, 1]) * width + int(f.cells[0, 0]): f for f in frontiers}
+        self._dropped = dropped
         return frontiers
 
     def _snap(

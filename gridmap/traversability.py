@@ -20,7 +20,7 @@ from scipy import ndimage
 from gridmap.errors import PlanningError
 from protocol.grid import FREE, OCCUPIED, GridGeometry
 
-__all__ = ["Traversability", "disc_rectangles", "inflate"]
+__all__ = ["Traversability", "cover", "disc_rectangles", "inflate"]
 
 #: Side of the square tiles (cells) whose changes mark a window for recomputation.
 _TILE_CELLS = 32
@@ -136,7 +136,7 @@ class Traversability:
         return windows
 
     def _windows(self, changed: npt.NDArray[np.bool_]) -> list[tuple[slice, slice]]:
-        """Bounding boxes of the changed tiles, grown by the margin and merged when touching."""
+        """Rectangles of tiles covering the changed cells grown by the margin (see cover)."""
         if not changed.any():
             return []
         t = _TILE_CELLS
@@ -149,16 +149,38 @@ class Traversability:
         square = np.ones((3, 3), dtype=bool)
         if grow:
             tiles = ndimage.binary_dilation(tiles, structure=square, iterations=grow)
-        labels, _ = ndimage.label(tiles, structure=square)
-        windows: list[tuple[slice, slice]] = []
-        for box in ndimage.find_objects(labels):
-            if box is None:  # pragma: no cover - labels are consecutive
-                continue
-            r, c = box
-            windows.append(
-                (
-                    slice(r.start * t, min(r.stop * t, height)),
-                    slice(c.start * t, min(c.stop * t, width)),
-                )
-            )
-        return windows
+        return [
+            (slice(r0 * t, min(r1 * t, height)), slice(c0 * t, min(c1 * t, width)))
+            for r0, r1, c0, c1 in cover(np.asarray(tiles, dtype=bool))
+        ]
+
+
+def cover(mask: npt.NDArray[np.bool_], *, fill: float = 0.5) -> list[tuple[int, int, int, int]]:
+    """Rectangles ``(r0, r1, c0, c1)`` covering every True cell of ``mask``, each at least
+    ``fill`` full or one cell thin: bounding boxes of the 8-connected groups, halved along
+    their longer side while they are emptier than that (an L of changes is two windows, not
+    its whole bounding box)."""
+    labels, _ = ndimage.label(mask, structure=np.ones((3, 3), dtype=bool))
+    pending = [
+        (box[0].start, box[0].stop, box[1].start, box[1].stop)
+        for box in ndimage.find_objects(labels)
+        if box is not None
+    ]
+    result: list[tuple[int, int, int, int]] = []
+    while pending:
+        r0, r1, c0, c1 = pending.pop()
+        part = mask[r0:r1, c0:c1]
+        rows, cols = np.flatnonzero(part.any(axis=1)), np.flatnonzero(part.any(axis=0))
+        if rows.size == 0:
+            continue
+        r0, r1, c0, c1 = r0 + rows[0], r0 + rows[-1] + 1, c0 + cols[0], c0 + cols[-1] + 1
+        part = mask[r0:r1, c0:c1]
+        if part.mean() >= fill or min(r1 - r0, c1 - c0) <= 1:
+            result.append((int(r0), int(r1), int(c0), int(c1)))
+        elif r1 - r0 >= c1 - c0:
+            middle = (r0 + r1) // 2
+            pending += [(r0, middle, c0, c1), (middle, r1, c0, c1)]
+        else:
+            middle = (c0 + c1) // 2
+            pending += [(r0, r1, c0, middle), (r0, r1, middle, c1)]
+    return sorted(result)
