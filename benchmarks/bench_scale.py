@@ -1,20 +1,24 @@
 """How a coordinator iteration grows with the map and the fleet: a table and a PNG.
 
 The maps are warehouses tiled from the Nav2 depot map (``tests/data/maps/nav2_depot``:
-ros-navigation/navigation2, nav2_bringup/maps/depot.pgm, Apache-2.0; 30 m x 15 m at 0.05 m):
+ros-navigation/navigation2, nav2_bringup/maps/depot.pgm, Apache-2.0; 30 m x 15 m at 0.05 m),
+resampled to 0.03 m (the resolution of the Nav2 warehouse map issue 9 was measured on):
 tiles side by side with three 2 m doors through every shared wall, cropped to the wanted
 number of cells and closed by an outer wall (:func:`warehouse`).
 
 Each configuration (map cells x robots) runs a bus-free exploration in this process: the
 robots drive the coarse planner's paths for up to 5 m, scan with the simulated laser every
-metre, each robot's cells go through a :class:`~gridmap.replica.MapWriter` delta into the
-coordinator's :class:`~gridmap.replica.MapReplica` (fusion), and the coordinator plans on
-the fused map. The parts of an iteration are timed: ``fusion`` (fusing the deltas and the
-broadcast delta), ``grids`` (traversability and block graph), ``frontiers``, ``costing``
-(distance fields and costs) and ``allocation``. The exact planner, on the same maps, is the
-baseline of the ratio column (timed on every ``--exact-every``-th iteration, where it fits).
+metre (a goal reached is blacklisted, as the coordinator does), each robot's cells go
+through a :class:`~gridmap.replica.MapWriter` delta into the coordinator's
+:class:`~gridmap.replica.MapReplica` (fusion), and the coordinator plans on the fused map.
+The parts of an iteration are timed: ``fusion`` (fusing the deltas and the broadcast
+delta), ``grids`` (traversability and block graph), ``frontiers``, ``costing`` (distance
+fields and costs) and ``allocation``. The exact planner, on the same maps, is the baseline
+of the ratio column (timed on every ``--exact-every``-th iteration, where it fits).
 
-Run: ``python benchmarks/bench_scale.py [--out DIR]``; writes ``scale.csv`` and ``scale.png``.
+Each configuration runs ``--repeat`` times (the runs are deterministic, only the timings
+vary); the table holds the medians. Run: ``python benchmarks/bench_scale.py [--out DIR]``;
+writes ``scale.csv`` and ``scale.png``.
 """
 
 from __future__ import annotations
@@ -43,27 +47,38 @@ HORIZON_M = 5.0
 SCAN_EVERY_M = 1.0
 
 
-def warehouse(cells: int) -> OccupancyMap:
-    """A warehouse of about ``cells`` cells (2:1) tiled from the Nav2 depot, doors cut."""
-    depot = np.asarray(load_world("nav2_depot").cells)
-    tile_h, tile_w = depot.shape
+def warehouse(cells: int, resolution_m: float = 0.03) -> OccupancyMap:
+    """A warehouse of about ``cells`` cells (2:1) at ``resolution_m``, tiled from the Nav2
+    depot (resampled from its 0.05 m, nearest cell) with three 2 m doors in shared walls.
+
+    At 0.03 m, 1.7 M cells are about 55 m x 28 m, the size of the public Nav2 warehouse map
+    that issue 9 was measured on (1006 x 1674 cells at 0.03 m).
+    """
+    depot = load_world("nav2_depot")
+    src = np.asarray(depot.cells)
+    scale = depot.geometry.resolution_m / resolution_m
+    tile_h, tile_w = round(src.shape[0] * scale), round(src.shape[1] * scale)
+    rows = np.minimum((np.arange(tile_h) / scale).astype(int), src.shape[0] - 1)
+    cols = np.minimum((np.arange(tile_w) / scale).astype(int), src.shape[1] - 1)
+    tile = src[rows][:, cols]
     height = max(40, round(math.sqrt(cells / 2)))
     width = max(40, round(cells / height))
-    grid = np.tile(depot, (-(-height // tile_h), -(-width // tile_w)))
+    grid = np.tile(tile, (-(-height // tile_h), -(-width // tile_w)))
+    door, wall = round(1.0 / resolution_m), round(0.4 / resolution_m)  # half sizes
     for x in range(tile_w, grid.shape[1], tile_w):  # doors through the walls between tiles
         for y0 in range(0, grid.shape[0], tile_h):
             for f in (0.25, 0.5, 0.75):
                 y = y0 + int(f * tile_h)
-                grid[y - 20 : y + 20, x - 8 : x + 8] = FREE
+                grid[y - door : y + door, x - wall : x + wall] = FREE
     for y in range(tile_h, grid.shape[0], tile_h):
         for x0 in range(0, grid.shape[1], tile_w):
             for f in (0.25, 0.5, 0.75):
                 x = x0 + int(f * tile_w)
-                grid[y - 8 : y + 8, x - 20 : x + 20] = FREE
+                grid[y - wall : y + wall, x - door : x + door] = FREE
     grid = grid[:height, :width].copy()
     grid[[0, 1, -2, -1], :] = OCCUPIED
     grid[:, [0, 1, -2, -1]] = OCCUPIED
-    geometry = GridGeometry(width=width, height=height, resolution_m=0.05)
+    geometry = GridGeometry(width=width, height=height, resolution_m=resolution_m)
     return OccupancyMap(geometry=geometry, cells=grid.astype(np.int8))
 
 
@@ -107,6 +122,8 @@ def explore_bus_free(
     timing = Timing(parts={p: [] for p in PARTS}, exact=[], coarse_total=[], iterations=0,
                     coverage=0.0)  # fmt: skip
     sensed = [[p] for p in poses]
+    # As the coordinator does: a goal reached that is still a frontier is not chosen again.
+    blacklist: list[tuple[float, float]] = []
     for it in range(iterations):
         for agent, points in zip(ids, sensed, strict=True):
             for x, y in points:
@@ -122,7 +139,7 @@ def explore_bus_free(
             RobotState(agent_id=a, kind="ugv", x_m=x, y_m=y)
             for a, (x, y) in zip(ids, poses, strict=True)
         ]
-        plan = coarse.plan(cells, states, allocator=allocator)
+        plan = coarse.plan(cells, states, allocator=allocator, blacklist_xy=blacklist)
         timing.parts["fusion"].append(t_fusion)
         for part in PARTS[1:]:
             timing.parts[part].append(plan.timings_s[part])
@@ -155,6 +172,9 @@ def explore_bus_free(
             points.append((x, y))
             poses[row] = (x, y)
             sensed.append(points)
+            goal = plan.goal_for(agent)
+            if goal is not None and geometry.world_to_cell(x, y) == goal.cell:
+                blacklist.append(goal.xy_m)
     known = (fusion.cells == FREE).reshape(geometry.height, geometry.width)
     floor = np.asarray(truth.cells) == FREE
     timing.coverage = float((known & floor).sum() / max(1, floor.sum()))
@@ -169,10 +189,11 @@ def main() -> None:
     """Print the scaling table and write CSV + PNG."""
     parser = argparse.ArgumentParser(description=__doc__)
     parser.add_argument("--cells", default="100000,250000,500000,1000000,1700000,2500000,4000000")
-    parser.add_argument("--robots", default="1,2,4,8,16")
+    parser.add_argument("--robots", default="1,2,3,4,8,16")
     parser.add_argument("--iterations", type=int, default=25)
     parser.add_argument("--exact-every", type=int, default=5)
     parser.add_argument("--exact-max-cells", type=int, default=2_000_000)
+    parser.add_argument("--repeat", type=int, default=3, help="runs per configuration (median)")
     parser.add_argument("--out", type=Path, default=Path("out/bench_scale"))
     args = parser.parse_args()
     sizes = [int(v) for v in args.cells.split(",")]
@@ -186,13 +207,17 @@ def main() -> None:
         truth = warehouse(size)
         for robots in fleets:
             exact_every = args.exact_every if truth.geometry.size <= args.exact_max_cells else 0
-            t = explore_bus_free(truth, robots, iterations=args.iterations, exact_every=exact_every)
+            runs = [
+                explore_bus_free(truth, robots, iterations=args.iterations, exact_every=exact_every)
+                for _ in range(args.repeat)
+            ]
+            t = runs[0]
             row = {"cells": float(truth.geometry.size), "robots": float(robots),
                    "iterations": float(t.iterations)}  # fmt: skip
             for part in PARTS:
-                row[part + "_ms"] = _median_ms(t.parts[part])
-            row["total_ms"] = _median_ms(t.coarse_total)
-            row["exact_ms"] = _median_ms(t.exact)
+                row[part + "_ms"] = statistics.median(_median_ms(r.parts[part]) for r in runs)
+            row["total_ms"] = statistics.median(_median_ms(r.coarse_total) for r in runs)
+            row["exact_ms"] = statistics.median(_median_ms(r.exact) for r in runs)
             rows.append(row)
             print(f"{truth.geometry.size:>9} {robots:>6} {t.iterations:>5} "
                   + " ".join(f"{row[p + '_ms']:>10.1f}" for p in PARTS)
@@ -220,6 +245,12 @@ def plot(rows: list[dict[str, float]], sizes: list[int], fleets: list[int], path
     for part in PARTS:
         left.plot(cells, [r[part + "_ms"] for r in chosen], marker="o", label=part)
     left.plot(cells, [r["total_ms"] for r in chosen], marker="s", color="k", label="total")
+    exact = [(c, r["exact_ms"]) for c, r in zip(cells, chosen, strict=True)
+             if math.isfinite(r["exact_ms"])]  # fmt: skip
+    if exact:
+        left.plot(*zip(*exact, strict=True), marker="x", color="k", linestyle="--",
+                  label="exact planner (total)")  # fmt: skip
+    left.set_yscale("log")
     left.set_xlabel("map cells [millions]")
     left.set_ylabel("median time per iteration [ms]")
     left.set_title(f"coarse planner, {middle} robots")
