@@ -7,8 +7,8 @@ goal cells about ``goal_spacing_m`` apart, snapped onto cells the robot can stan
 
 :func:`find_frontiers` computes everything from one map. :class:`FrontierTracker` gives the
 same frontiers for a changing map while recomputing only the windows around changed cells:
-the frontier mask and the nearest-passable field are kept between versions, and the frontier
-cells are grouped as a sparse graph of the frontier cells alone.
+the frontier mask and the nearest-passable field (at frontier cells) are kept between
+versions, and the frontier cells are grouped as a sparse graph of the frontier cells alone.
 """
 
 from __future__ import annotations
@@ -24,6 +24,7 @@ from scipy.sparse import coo_array
 from scipy.sparse.csgraph import connected_components
 
 from coordinator.errors import FrontierError
+from gridmap.traversability import cover
 from protocol.grid import FREE, UNKNOWN, GridGeometry
 
 __all__ = ["Frontier", "FrontierTracker", "cluster_cells", "find_frontiers", "frontier_mask"]
@@ -258,6 +259,9 @@ def _renumbered(frontier: Frontier, new_id: int) -> Frontier:
     return result
 
 
+#: Side (cells) of the tiles in which the nearest-passable field is recomputed.
+_SNAP_TILE = 16
+
 #: Offset marking "no passable cell within the snap reach".
 _FAR = np.iinfo(np.int16).max
 
@@ -318,6 +322,8 @@ class FrontierTracker:
             )
         height, width = expected
         res, m = self.geometry.resolution_m, self._snap_cells
+        tile = _SNAP_TILE
+        need = np.zeros((-(-height // tile), -(-width // tile)), dtype=bool)
         for rows, cols in windows:
             r0, r1 = max(rows.start - 1, 0), min(rows.stop + 1, height)
             c0, c1 = max(cols.start - 1, 0), min(cols.stop + 1, width)
@@ -326,9 +332,16 @@ class FrontierTracker:
             self.mask[rows, cols] = fresh[
                 rows.start - r0 : rows.stop - r0, cols.start - c0 : cols.stop - c0
             ]
-            # The nearest-passable field within the snap radius, around the window.
+        for rows, cols in windows:
+            # Frontier cells whose nearest passable cell may have changed: within the snap
+            # reach of the window. Only frontier cells ever read the field.
             s0, s1 = max(rows.start - m, 0), min(rows.stop + m, height)
             t0, t1 = max(cols.start - m, 0), min(cols.stop + m, width)
+            fy, fx = np.nonzero(self.mask[s0:s1, t0:t1])
+            need[(fy + s0) // tile, (fx + t0) // tile] = True
+        for b0, b1, a0, a1 in cover(need):
+            s0, s1 = b0 * tile, min(b1 * tile, height)
+            t0, t1 = a0 * tile, min(a1 * tile, width)
             q0, q1 = max(s0 - m, 0), min(s1 + m, height)
             p0, p1 = max(t0 - m, 0), min(t1 + m, width)
             near = passable[q0:q1, p0:p1]
