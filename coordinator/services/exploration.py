@@ -25,12 +25,9 @@ from __future__ import annotations
 
 import functools
 import logging
-import math
 import threading
 import time
 from collections.abc import Callable
-from dataclasses import dataclass, field
-from pathlib import Path
 from typing import Final
 
 import numpy as np
@@ -39,19 +36,18 @@ import numpy.typing as npt
 from coordinator.allocation import Allocator
 from coordinator.errors import CoordinatorError
 from coordinator.exploration import (
-    ExplorationConfig,
     IterationPlan,
     RobotState,
     make_planner,
     plan_iteration,
 )
 from coordinator.services.admission import Admission, AgentRecord
+from coordinator.services.config import CoordinatorConfig
 from coordinator.services.map_upkeep import MapUpkeep
 from coordinator.services.run_result import IterationInfo, RunResult
 from gridmap.errors import GridMapError
 from gridmap.replica import MapReplica, MapWriter
 from protocol import codec, keys
-from protocol.config import load_config
 from protocol.errors import ProtocolError
 from protocol.grid import FREE, UNKNOWN, GridGeometry
 from protocol.loop import Clock, OwnerLoop
@@ -62,7 +58,6 @@ from protocol.messages import (
     MapDelta,
     Report,
     RunState,
-    is_world_id,
 )
 from protocol.port import BusPort, PendingQuery
 
@@ -79,48 +74,6 @@ log = logging.getLogger(__name__)
 
 #: An order unanswered this long while its agent says "ready" is sent again.
 RESEND_AFTER_S: Final = 0.5
-
-
-@dataclass(frozen=True, slots=True, kw_only=True)
-class CoordinatorConfig:
-    """Parameters of the coordinator service.
-
-    ``world_id`` is the fingerprint of the coordinator's map ('' = not checked; see
-    :func:`gridmap.fingerprint.map_fingerprint`); ``partition_timeout_s`` is how long the
-    run waits, with no live agent, for agents to come back before it stops.
-    """
-
-    fleet: str = "default"
-    expected_agents: int = 1
-    max_iterations: int = 1000
-    join_timeout_s: float = 60.0
-    report_timeout_s: float = 30.0
-    map_wait_s: float = 2.0
-    exploration: ExplorationConfig = field(default_factory=ExplorationConfig)
-    epoch: int = 0
-    world_id: str = ""
-    partition_timeout_s: float = 30.0
-
-    def __post_init__(self) -> None:
-        keys.check_chunk(self.fleet, "fleet")
-        if self.expected_agents < 1:
-            raise CoordinatorError(f"expected_agents must be >= 1, got {self.expected_agents}")
-        if self.max_iterations < 1:
-            raise CoordinatorError(f"max_iterations must be >= 1, got {self.max_iterations}")
-        for name in ("join_timeout_s", "report_timeout_s", "map_wait_s", "partition_timeout_s"):
-            value = getattr(self, name)
-            if not (math.isfinite(value) and value > 0):
-                raise CoordinatorError(f"{name} must be > 0, got {value}")
-        if not is_world_id(self.world_id):
-            raise CoordinatorError(
-                f"world_id must be a lowercase hex fingerprint of at most 64 digits ('' = not "
-                f"checked), got {self.world_id!r}"
-            )
-
-    @classmethod
-    def from_file(cls, path: str | Path) -> CoordinatorConfig:
-        """Load from a TOML file of field names (missing keys keep their defaults)."""
-        return load_config(cls, path)
 
 
 class ExplorationCoordinator:
