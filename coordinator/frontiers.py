@@ -261,6 +261,7 @@ def _renumbered(frontier: Frontier, new_id: int) -> Frontier:
 
 #: Side (cells) of the tiles in which the nearest-passable field is recomputed.
 _SNAP_TILE = 16
+_SNAP_FILL = 0.25
 
 #: Offset marking "no passable cell within the snap reach".
 _FAR = np.iinfo(np.int16).max
@@ -339,7 +340,9 @@ class FrontierTracker:
             t0, t1 = max(cols.start - m, 0), min(cols.stop + m, width)
             fy, fx = np.nonzero(self.mask[s0:s1, t0:t1])
             need[(fy + s0) // tile, (fx + t0) // tile] = True
-        for b0, b1, a0, a1 in cover(need):
+        # Loose rectangles: each costs a distance transform call (fewer, larger ones win).
+        need = ndimage.binary_dilation(need, structure=np.ones((3, 3), dtype=bool))
+        for b0, b1, a0, a1 in cover(np.asarray(need, dtype=bool), fill=_SNAP_FILL):
             s0, s1 = b0 * tile, min(b1 * tile, height)
             t0, t1 = a0 * tile, min(a1 * tile, width)
             q0, q1 = max(s0 - m, 0), min(s1 + m, height)
