@@ -183,28 +183,45 @@ def _frontiers(
     every = np.concatenate(big)
     all_iy, all_ix = np.divmod(every, geometry.width)
     distance, near_y, near_x = snap(all_iy, all_ix)
-    ends = np.cumsum([m.size for m in big])
-    for members, stop in zip(big, ends.tolist(), strict=True):
-        start = stop - members.size
-        iy, ix = all_iy[start:stop], all_ix[start:stop]
-        goals = _goals(
-            ix,
-            iy,
-            snap=(distance[start:stop], near_y[start:stop], near_x[start:stop]),
-            res=res,
-            spacing_m=goal_spacing_m,
-            snap_radius_m=snap_radius_m,
-        )
-        if not goals:
-            continue
+    sizes = np.array([m.size for m in big])
+    starts = np.cumsum(sizes) - sizes
+    # Centroids for all at once (integer sums, so equal to each frontier's mean).
+    mean_x = np.add.reduceat(all_ix, starts) / sizes
+    mean_y = np.add.reduceat(all_iy, starts) / sizes
+    # A frontier narrower than the goal spacing gets one goal: its first snappable cell's
+    # (what the greedy sampling gives, without a loop per frontier).
+    wide = np.maximum.reduceat(all_ix, starts) - np.minimum.reduceat(all_ix, starts)
+    tall = np.maximum.reduceat(all_iy, starts) - np.minimum.reduceat(all_iy, starts)
+    small = res * np.hypot(wide, tall) < goal_spacing_m - 1e-9
+    snappable = distance <= snap_radius_m
+    index = np.arange(every.size)
+    first_ok = np.minimum.reduceat(np.where(snappable, index, every.size), starts)
+    for g, members in enumerate(big):
+        start, stop = int(starts[g]), int(starts[g]) + members.size
+        if small[g]:
+            pick = int(first_ok[g])
+            if pick >= stop:
+                continue
+            goals: tuple[tuple[int, int], ...] = ((int(near_x[pick]), int(near_y[pick])),)
+        else:
+            goals = _goals(
+                all_ix[start:stop],
+                all_iy[start:stop],
+                snap=(distance[start:stop], near_y[start:stop], near_x[start:stop]),
+                res=res,
+                spacing_m=goal_spacing_m,
+                snap_radius_m=snap_radius_m,
+            )
+            if not goals:
+                continue
         centroid = (
-            geometry.origin_x_m + (float(ix.mean()) + 0.5) * res,
-            geometry.origin_y_m + (float(iy.mean()) + 0.5) * res,
+            geometry.origin_x_m + (float(mean_x[g]) + 0.5) * res,
+            geometry.origin_y_m + (float(mean_y[g]) + 0.5) * res,
         )
         frontiers.append(
             Frontier(
                 id=len(frontiers),
-                cells=np.column_stack([ix, iy]).astype(np.int64),
+                cells=np.column_stack([all_ix[start:stop], all_iy[start:stop]]),
                 centroid_xy=centroid,
                 goals=goals,
             )
@@ -371,7 +388,12 @@ class FrontierTracker:
         changed_groups: list[npt.NDArray[np.int64]] = []
         kept: dict[int, Frontier] = {}
         dropped: dict[int, npt.NDArray[np.int64]] = {}
-        for members in groups:
+        if groups:  # whether a change came near each group, for all groups at once
+            sizes = np.array([g.size for g in groups])
+            near_change = np.logical_or.reduceat(
+                touched.flat[np.concatenate(groups)], np.cumsum(sizes) - sizes
+            )
+        for members, near in zip(groups, near_change.tolist() if groups else [], strict=True):
             first = int(members[0])
             old = self._previous.get(first)
             old_cells = (
@@ -382,7 +404,7 @@ class FrontierTracker:
             if (
                 old_cells is not None
                 and old_cells.size == members.size
-                and not touched.flat[members].any()
+                and not near
                 and np.array_equal(old_cells, members)
             ):
                 if old is not None:
