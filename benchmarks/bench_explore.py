@@ -189,7 +189,7 @@ def main() -> None:
                         help="in --worlds, run the exact planner too instead of reading the "
                         "recorded baseline")  # fmt: skip
     parser.add_argument("--warehouse", type=int, default=0, help="cells of a warehouse map")
-    parser.add_argument("--exact-iterations", type=int, default=8,
+    parser.add_argument("--exact-iterations", type=int, default=15,
                         help="iterations of the exact planner on the warehouse")  # fmt: skip
     parser.add_argument("--repeat", type=int, default=1, help="interleaved repeats")
     args = parser.parse_args()
