@@ -64,7 +64,7 @@ class ExploreScenario:
     ugvs: int = 3
     allocator: str = "nearest"
     seed: int = 0
-    max_iterations: int = 500
+    max_iterations: int = 1000
     robot_radius_m: float = 0.2
     speed_mps: float = 0.5
     laser_range_m: float = 8.0

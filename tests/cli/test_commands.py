@@ -213,14 +213,16 @@ def _children(pid: int) -> list[int]:
 @pytest.mark.parametrize("delay_s", [0.0, 6.0])
 def test_sigterm_to_a_process_fleet_ends_every_process(tmp_path: Path, delay_s: float) -> None:
     """SIGTERM to explore --processes, early (joining) or mid-run: exit 143, no traceback,
-    no surviving process, and a partial summary whenever the coordinator had one."""
-    out = tmp_path / "out"
+    no surviving process, no temporary folder left, and a partial summary whenever the
+    coordinator had one."""
+    out, scratch = tmp_path / "out", tmp_path / "tmp"
+    scratch.mkdir()
     proc = subprocess.Popen(
         [
             *(sys.executable, "-m", "cli.sim", "explore", "--world", "nav2_depot", "--ugv", "2"),
             *("--processes", "--max-iterations", "100000", "--out", str(out), "--no-progress"),
         ],
-        env=_env(),
+        env={**_env(), "TMPDIR": str(scratch)},
         stdout=subprocess.PIPE,
         stderr=subprocess.PIPE,
         start_new_session=True,
@@ -243,6 +245,7 @@ def test_sigterm_to_a_process_fleet_ends_every_process(tmp_path: Path, delay_s: 
         time.sleep(0.1)
     else:
         pytest.fail("processes of the fleet survived SIGTERM")
+    assert list(scratch.iterdir()) == []
     if (out / "summary.json").exists():
         assert json.loads((out / "summary.json").read_text())["stopped"] == "signal"
     else:
