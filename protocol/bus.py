@@ -391,7 +391,11 @@ class Bus:
                 if reply.ok is not None:
                     out.append(reply.ok.payload.to_bytes())
                 elif reply.err is not None:
-                    log.warning("query %s answered with an error: %s", selector, reply.err.payload)
+                    # A timeout is an answer too (nobody replied in time): the caller sees an
+                    # empty list and asks again; only other errors are worth a warning.
+                    text = reply.err.payload.to_string()
+                    level = logging.INFO if text == "Timeout" else logging.WARNING
+                    log.log(level, "query %s answered with an error: %s", selector, text)
         except zenoh.ZError as exc:
             raise BusError(f"query {selector!r} failed: {exc}") from exc
         return out
