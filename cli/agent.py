@@ -21,8 +21,8 @@ from cli.common import (
     bus_config_from_args,
     configure_logging,
     fail,
-    flags_given,
     load_occupancy,
+    overrides,
     parse_xy,
     stop_on_signals,
 )
@@ -119,12 +119,7 @@ def build_parser() -> argparse.ArgumentParser:
 
 def _config(args: argparse.Namespace, argv: Sequence[str]) -> AgentConfig:
     """The agent's config: the --config file (if any), then every flag given explicitly."""
-    given = flags_given(build_parser(), argv)
-    changes = {
-        field: getattr(args, dest)
-        for dest, field in _CONFIG_FLAGS.items()
-        if args.config is None or dest in given
-    }
+    changes = overrides(args, argv, build_parser(), _CONFIG_FLAGS)
     # A process identity, not simulation logic: a restarted agent is a new epoch.
     changes["epoch"] = time.time_ns() // 1000
     if args.config is None:

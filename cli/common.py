@@ -14,7 +14,7 @@ import signal
 import sys
 import threading
 import warnings
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from pathlib import Path
 from types import FrameType
 from typing import Any
@@ -44,6 +44,7 @@ __all__ = [
     "flags_given",
     "is_map_path",
     "load_occupancy",
+    "overrides",
     "parse_xy",
     "stop_on_signals",
     "tandem_version",
@@ -168,6 +169,24 @@ def flags_given(parser: argparse.ArgumentParser, argv: Sequence[str]) -> set[str
         if action is not None:
             given.add(action.dest)
     return given
+
+
+def overrides(
+    args: argparse.Namespace,
+    argv: Sequence[str],
+    parser: argparse.ArgumentParser,
+    flags: Mapping[str, str],
+) -> dict[str, Any]:
+    """Config fields set by flags: every flag without ``--config``, else those written in argv.
+
+    ``flags`` maps a flag's destination to the config field it sets.
+    """
+    given = flags_given(parser, argv)
+    return {
+        field: getattr(args, dest)
+        for dest, field in flags.items()
+        if args.config is None or dest in given
+    }
 
 
 class ConfigFile(argparse.Action):

@@ -31,6 +31,7 @@ from cli.common import (
     fail,
     flags_given,
     load_occupancy,
+    overrides,
     stop_on_signals,
 )
 from coordinator.allocation import ALLOCATORS, make_allocator
@@ -123,14 +124,10 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def _config(args: argparse.Namespace, argv: Sequence[str]) -> CoordinatorConfig:
-    given = flags_given(build_parser(), argv)
+    parser = build_parser()
     base = CoordinatorConfig() if args.config is None else CoordinatorConfig.from_file(args.config)
-    changes = {
-        field: getattr(args, dest)
-        for dest, field in _CONFIG_FLAGS.items()
-        if args.config is None or dest in given
-    }
-    if args.config is None or "robot_radius_m" in given:
+    changes = overrides(args, argv, parser, _CONFIG_FLAGS)
+    if args.config is None or "robot_radius_m" in flags_given(parser, argv):
         changes["exploration"] = dataclasses.replace(
             base.exploration, robot_radius_m=args.robot_radius_m
         )

@@ -27,7 +27,7 @@ from cli.common import (
     check_out_dir,
     configure_logging,
     fail,
-    flags_given,
+    overrides,
     stop_on_signals,
 )
 from coordinator.allocation import ALLOCATORS
@@ -126,12 +126,9 @@ def _scenario(args: argparse.Namespace, argv: Sequence[str]) -> ExploreScenario:
     """The scenario: the --config file (if any), then every flag given explicitly."""
     if args.config is None:
         base = ExploreScenario(world=args.world)
-        given = set(_SCENARIO_FLAGS)
     else:
         base = ExploreScenario.from_file(args.config)
-        given = flags_given(args.parser, argv) & set(_SCENARIO_FLAGS)
-    changes = {_SCENARIO_FLAGS[d]: getattr(args, d) for d in given}
-    return dataclasses.replace(base, **changes)
+    return dataclasses.replace(base, **overrides(args, argv, args.parser, _SCENARIO_FLAGS))
 
 
 def _run_explore(args: argparse.Namespace, argv: Sequence[str]) -> int:
