@@ -70,7 +70,7 @@ class ExplorationConfig:
     goal_spacing_m: float = 1.0
     snap_radius_m: float = 0.5
     blacklist_radius_m: float = 0.5
-    planner: str = "exact"
+    planner: str = "coarse"
     planning_cell_m: float | None = None
 
     def __post_init__(self) -> None:
