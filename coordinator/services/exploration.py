@@ -454,4 +454,5 @@ class ExplorationCoordinator:
             mission_times_s=list(self._mission_s),
             newly_free=list(self._newly_free),
             first_iteration=first_iteration,
+            planning_cell_m=self.planner.planning_cell_m,
         )

@@ -43,6 +43,7 @@ def save_result(result: RunResult, path: str | Path) -> None:
         "wall_time_s": result.wall_time_s,
         "mission_times_s": result.mission_times_s,
         "first_iteration": result.first_iteration,
+        "planning_cell_m": result.planning_cell_m,
         "agents": [
             {
                 "agent_id": r.agent_id,
@@ -112,6 +113,7 @@ def load_result(path: str | Path) -> RunResult:
                 mission_times_s=[float(v) for v in meta.get("mission_times_s", [])],
                 newly_free=newly_free,
                 first_iteration=int(meta.get("first_iteration", 0)),
+                planning_cell_m=float(meta.get("planning_cell_m", 0.0)),
             )
     except (OSError, KeyError, ValueError, TypeError, EOFError) as exc:
         raise ResultFileError(f"{path} is not a readable tandem run result: {exc}") from exc

@@ -54,3 +54,5 @@ class RunResult:
     mission_times_s: list[float] = field(default_factory=list)
     newly_free: list[npt.NDArray[np.uint32]] = field(default_factory=list)
     first_iteration: int = 0
+    #: Cell size (m) the planner costed paths on (0: not recorded).
+    planning_cell_m: float = 0.0

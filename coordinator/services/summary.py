@@ -103,6 +103,7 @@ def build_summary(
         "total_distance_m": round(sum(r.distance_m for r in result.agents.values()), 6),
         "agents": agents,
         "coverage": {"floor": None if truth is None else floor_coverage(result, truth)},
+        "planning_cell_m": result.planning_cell_m,
         "mission_time_s": round(result.mission_times_s[-1], 6) if result.mission_times_s else None,
         "coverage_over_time": (
             None if truth is None or not result.newly_free else coverage_over_time(result, truth)

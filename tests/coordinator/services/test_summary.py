@@ -66,3 +66,11 @@ def test_no_known_map_no_coverage(world: str) -> None:
     summary = build_summary(result, None, world=world, seed=None, allocator="nearest")
     assert summary["coverage"] == {"floor": None} and summary["coverage_over_time"] is None
     assert Path(world).is_file()
+
+
+def test_summary_names_the_planning_cell(world: str) -> None:
+    """planning_cell_m is the coarse planner's block side, recorded in both modes."""
+    here, there = _summary(world, processes=False), _summary(world, processes=True)
+    assert here["planning_cell_m"] == there["planning_cell_m"]
+    cell = here["planning_cell_m"]
+    assert isinstance(cell, float) and cell >= 0.1  # at least the map's 0.1 m resolution
