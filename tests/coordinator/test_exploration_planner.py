@@ -31,6 +31,7 @@ from sims.laser import LaserConfig, LaserScanner
 from sims.worlds import load_world
 
 COARSE = ExplorationConfig(planner="coarse")
+EXACT = ExplorationConfig(planner="exact")
 
 
 def explored(
@@ -63,13 +64,13 @@ def robots_on(cells: npt.NDArray[np.int8], geometry: GridGeometry, count: int) -
     ]
 
 
-def test_the_exact_planner_is_the_default() -> None:
-    """Without a planner named, the exact fine-grid planner plans."""
-    assert ExplorationConfig().planner == "exact"
+def test_the_coarse_planner_is_the_default() -> None:
+    """Without a planner named, the coarse planner plans; "exact" names the fine-grid one."""
+    assert ExplorationConfig().planner == "coarse"
     assert ExplorationConfig().planning_cell_m is None
     geometry = GridGeometry(width=4, height=4, resolution_m=0.1)
-    assert isinstance(make_planner(geometry, ExplorationConfig()), ExactIterationPlanner)
-    assert isinstance(make_planner(geometry, COARSE), CoarseIterationPlanner)
+    assert isinstance(make_planner(geometry, ExplorationConfig()), CoarseIterationPlanner)
+    assert isinstance(make_planner(geometry, EXACT), ExactIterationPlanner)
     assert sorted(PLANNERS) == ["coarse", "exact"]
 
 
@@ -103,9 +104,7 @@ def test_the_exact_planner_plans_as_before() -> None:
     maps, geometry = explored("room_with_corner", 3)
     cells = maps[-1]
     robots = robots_on(cells, geometry, 3)
-    plan = plan_iteration(
-        cells, geometry, robots, allocator=NearestAllocator(), config=ExplorationConfig()
-    )
+    plan = plan_iteration(cells, geometry, robots, allocator=NearestAllocator(), config=EXACT)
     passable = traversable(cells, geometry, 0.2)
     assert list(plan.frontiers) == find_frontiers(cells, geometry, passable)
     grid = GridPlanner(passable, geometry.resolution_m)
@@ -126,7 +125,7 @@ def test_the_coarse_planner_agrees_with_the_exact_one(world: str) -> None:
     cells = maps[-1]
     robots = robots_on(cells, geometry, 3)
     allocator = NearestAllocator()
-    exact = plan_iteration(cells, geometry, robots, allocator=allocator, config=ExplorationConfig())
+    exact = plan_iteration(cells, geometry, robots, allocator=allocator, config=EXACT)
     coarse = plan_iteration(cells, geometry, robots, allocator=allocator, config=COARSE)
     assert coarse.frontiers == exact.frontiers
     assert coarse.problem.goals == exact.problem.goals
