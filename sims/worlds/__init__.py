@@ -50,6 +50,8 @@ def load_world(name_or_yaml: str) -> OccupancyMap:
         return parse_map(text, read_image, name=f"{name_or_yaml}/{yamls[0].name}")
     if name_or_yaml.endswith((".yaml", ".yml")) or Path(name_or_yaml).is_file():
         return load_map(name_or_yaml)
+    if Path(name_or_yaml).is_dir():
+        raise MapError(f"world {name_or_yaml!r} is a folder: give the map YAML inside it")
     raise MapError(
         f"unknown world {name_or_yaml!r}: give a map YAML path or one of {', '.join(names)}"
     )
