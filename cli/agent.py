@@ -9,6 +9,7 @@ import sys
 import time
 import tomllib
 from collections.abc import Sequence
+from typing import NoReturn
 
 from agents.base import AgentConfig
 from cli.common import (
@@ -20,6 +21,7 @@ from cli.common import (
     add_version,
     bus_config_from_args,
     configure_logging,
+    exit_process,
     fail,
     load_occupancy,
     overrides,
@@ -172,5 +174,10 @@ def main(argv: Sequence[str] | None = None) -> int:
     return stop.exit_code if stop.by_signal else 0
 
 
+def run() -> NoReturn:
+    """The console script: :func:`main`, then a hard exit with its code (see ``exit_process``)."""
+    exit_process(main)
+
+
 if __name__ == "__main__":
-    raise SystemExit(main())
+    run()

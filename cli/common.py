@@ -8,16 +8,18 @@ does; Ctrl-C and SIGTERM set a stop event that every waiting loop checks.
 from __future__ import annotations
 
 import argparse
+import contextlib
 import logging
 import math
+import os
 import signal
 import sys
 import threading
 import warnings
-from collections.abc import Mapping, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from pathlib import Path
 from types import FrameType
-from typing import Any
+from typing import Any, NoReturn
 
 from agents.errors import AgentError
 from coordinator.errors import CoordinatorError
@@ -40,6 +42,7 @@ __all__ = [
     "bus_config_from_args",
     "check_out_dir",
     "configure_logging",
+    "exit_process",
     "fail",
     "flags_given",
     "is_map_path",
@@ -74,6 +77,23 @@ def fail(prog: str, exc: BaseException | str) -> int:
     """Report a user error the argparse way (``prog: error: ...`` on stderr); returns 2."""
     print(f"{prog}: error: {exc}", file=sys.stderr)
     return 2
+
+
+def exit_process(main: Callable[[], int]) -> NoReturn:
+    """Run a command's ``main`` and end the process with its code, skipping interpreter teardown.
+
+    Every command closes its Zenoh sessions before ``main`` returns, but zenoh's own threads can
+    still be inside a Python callback at that moment; a normal interpreter shutdown then ends
+    them with a forced unwind through Rust frames, which glibc turns into an abort ("FATAL:
+    exception not rethrown", exit -6) instead of the command's exit code. So the streams and the
+    log are flushed and the process ends with ``os._exit``. Tests call ``main`` directly.
+    """
+    code = main()
+    logging.shutdown()
+    for stream in (sys.stdout, sys.stderr):
+        with contextlib.suppress(OSError, ValueError):  # a closed or broken pipe
+            stream.flush()
+    os._exit(code)
 
 
 def configure_logging(verbose: bool = False, *, default: int = logging.WARNING) -> None:

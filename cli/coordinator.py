@@ -17,6 +17,7 @@ import logging
 import time
 from collections.abc import Sequence
 from pathlib import Path
+from typing import NoReturn
 
 from cli.common import (
     USER_ERRORS,
@@ -28,6 +29,7 @@ from cli.common import (
     bus_config_from_args,
     check_out_dir,
     configure_logging,
+    exit_process,
     fail,
     flags_given,
     load_occupancy,
@@ -185,5 +187,10 @@ def main(argv: Sequence[str] | None = None) -> int:
     return 0 if result.completed else 1
 
 
+def run() -> NoReturn:
+    """The console script: :func:`main`, then a hard exit with its code (see ``exit_process``)."""
+    exit_process(main)
+
+
 if __name__ == "__main__":
-    raise SystemExit(main())
+    run()

@@ -8,6 +8,7 @@ import dataclasses
 import logging
 import sys
 from collections.abc import Sequence
+from typing import NoReturn
 
 from cli.common import (
     USER_ERRORS,
@@ -17,6 +18,7 @@ from cli.common import (
     add_version,
     bus_config_from_args,
     configure_logging,
+    exit_process,
     fail,
     flags_given,
     stop_on_signals,
@@ -94,5 +96,10 @@ def main(argv: Sequence[str] | None = None) -> int:
     return stop.exit_code
 
 
+def run() -> NoReturn:
+    """The console script: :func:`main`, then a hard exit with its code (see ``exit_process``)."""
+    exit_process(main)
+
+
 if __name__ == "__main__":
-    raise SystemExit(main())
+    run()

@@ -15,7 +15,7 @@ import sys
 import warnings
 from collections.abc import Sequence
 from pathlib import Path
-from typing import Any
+from typing import Any, NoReturn
 
 from cli.common import (
     USER_ERRORS,
@@ -26,6 +26,7 @@ from cli.common import (
     add_version,
     check_out_dir,
     configure_logging,
+    exit_process,
     fail,
     overrides,
     stop_on_signals,
@@ -279,5 +280,10 @@ def main(argv: Sequence[str] | None = None) -> int:
     return code
 
 
+def run() -> NoReturn:
+    """The console script: :func:`main`, then a hard exit with its code (see ``exit_process``)."""
+    exit_process(main)
+
+
 if __name__ == "__main__":
-    raise SystemExit(main())
+    run()

@@ -1,0 +1,39 @@
+"""Console scripts end through ``exit_process``: the command's code, output flushed, no abort."""
+
+from __future__ import annotations
+
+import subprocess
+import sys
+import tomllib
+from pathlib import Path
+
+REPO = Path(__file__).resolve().parents[2]
+
+
+def test_exit_process_ends_with_mains_code_and_flushes_output() -> None:
+    """What main printed (unflushed, to a pipe) arrives, and the exit code is main's."""
+    code = (
+        "import sys\n"
+        "from cli.common import exit_process\n"
+        "def main() -> int:\n"
+        "    sys.stdout.write('out-text')\n"
+        "    sys.stderr.write('err-text')\n"
+        "    return 3\n"
+        "exit_process(main)\n"
+    )
+    done = subprocess.run(
+        [sys.executable, "-c", code], capture_output=True, text=True, timeout=60, check=False
+    )
+    assert done.returncode == 3
+    assert done.stdout == "out-text"
+    assert done.stderr == "err-text"
+
+
+def test_every_console_script_ends_through_run() -> None:
+    """Each script's target is its module's ``run`` (the hard exit), not ``main``."""
+    scripts = tomllib.loads((REPO / "pyproject.toml").read_text())["project"]["scripts"]
+    for name, target in scripts.items():
+        module, _, function = target.partition(":")
+        assert function == "run", f"{name} -> {target}"
+        source = (REPO / (module.replace(".", "/") + ".py")).read_text()
+        assert "exit_process(main)" in source, module
