@@ -1,58 +1,57 @@
-"""Frontier allocation: the :class:`Allocator` extension point and the nearest baseline.
+"""Frontier allocation: the :class:`Allocator` extension point, the nearest baseline, the registry.
 
-An allocator sees robots, candidate goals and the path cost of every robot to every goal,
-and returns at most one goal per robot. Later allocators (the IP of Dewan et al. 2013,
-the incremental greedy) are further classes behind the same Protocol.
+An allocator sees agents, candidate goals and the path cost of every agent to every goal
+(:class:`~coordinator.allocation_problem.AllocationProblem`, which also carries the
+heterogeneous terms of Dewan et al. 2013 §III-C) and returns at most one goal per agent.
+Registered allocators (:data:`ALLOCATORS`):
+
+* ``"ip"``: the 0-1 integer program of Eq. 6–8 (:class:`coordinator.ip.IpAllocator`);
+* ``"incremental"``: best agent-goal pair first, repeated (:mod:`coordinator.incremental`);
+* ``"nearest"``: every agent its closest goal of its kind, uncoordinated.
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from collections.abc import Callable
 from typing import Protocol
 
 import numpy as np
-import numpy.typing as npt
 
-from coordinator.errors import CoordinatorError
+from coordinator.allocation_problem import (
+    GOAL_KINDS,
+    MAV_STATES,
+    Allocation,
+    AllocationError,
+    AllocationProblem,
+    Goal,
+    ProblemTerms,
+    finish_allocation,
+    objective_value,
+    problem_terms,
+    violations,
+)
+from coordinator.incremental import IncrementalAllocator
+from coordinator.ip import IpAllocator
 
-
-class AllocationError(CoordinatorError):
-    """An allocation problem is inconsistent (shapes, NaN costs)."""
-
-
-@dataclass(frozen=True, slots=True, kw_only=True)
-class Goal:
-    """A candidate goal: a grid cell on a frontier."""
-
-    frontier_id: int
-    cell: tuple[int, int]
-    xy_m: tuple[float, float]
-
-
-@dataclass(frozen=True, slots=True, kw_only=True, eq=False)
-class AllocationProblem:
-    """Robots x goals path costs in metres (``inf``: unreachable)."""
-
-    robot_ids: tuple[str, ...]
-    kinds: tuple[str, ...]
-    goals: tuple[Goal, ...]
-    costs_m: npt.NDArray[np.float64]
-
-    def __post_init__(self) -> None:
-        shape = (len(self.robot_ids), len(self.goals))
-        if self.costs_m.shape != shape:
-            raise AllocationError(f"costs_m must have shape {shape}, got {self.costs_m.shape}")
-        if len(self.kinds) != len(self.robot_ids):
-            raise AllocationError("kinds must give one kind per robot")
-        if bool(np.isnan(self.costs_m).any()) or bool((self.costs_m < 0).any()):
-            raise AllocationError("costs_m must be >= 0 or inf, never NaN")
-
-
-@dataclass(frozen=True, slots=True, kw_only=True)
-class Allocation:
-    """Index into ``problem.goals`` per robot id, None for "no goal"."""
-
-    goal_of: dict[str, int | None]
+__all__ = [
+    "ALLOCATORS",
+    "GOAL_KINDS",
+    "MAV_STATES",
+    "Allocation",
+    "AllocationError",
+    "AllocationProblem",
+    "Allocator",
+    "Goal",
+    "IncrementalAllocator",
+    "IpAllocator",
+    "NearestAllocator",
+    "ProblemTerms",
+    "finish_allocation",
+    "make_allocator",
+    "objective_value",
+    "problem_terms",
+    "violations",
+]
 
 
 class Allocator(Protocol):
@@ -68,25 +67,32 @@ class Allocator(Protocol):
 class NearestAllocator:
     """Each robot independently takes its closest reachable goal (explore_lite's baseline).
 
-    Robots do not coordinate, so two robots may head for the same frontier. Ties go to the
-    goal listed first, which keeps runs reproducible.
+    Robots do not coordinate, so two robots may head for the same frontier, and the
+    constraints of Eq. 7 (visibility) and the minimum distance are ignored. A UGV takes UGV
+    goals and a MAV MAV goals; a passive MAV that gets a goal is launched by the UGV it
+    follows. Ties go to the goal listed first, which keeps runs reproducible.
     """
 
     name = "nearest"
 
     def allocate(self, problem: AllocationProblem) -> Allocation:
-        """Pick the row-wise minimum of the cost matrix."""
+        """Pick the row-wise minimum of the cost matrix over the goals of the robot's kind."""
+        terms = problem_terms(problem)
+        costs = np.where(terms.allowed, problem.costs_m, np.inf)
         goal_of: dict[str, int | None] = {}
         for row, robot in enumerate(problem.robot_ids):
-            costs = problem.costs_m[row]
-            if costs.size == 0 or not bool(np.isfinite(costs).any()):
+            if costs.shape[1] == 0 or not bool(np.isfinite(costs[row]).any()):
                 goal_of[robot] = None
             else:
-                goal_of[robot] = int(np.argmin(costs))
-        return Allocation(goal_of=goal_of)
+                goal_of[robot] = int(np.argmin(costs[row]))
+        return finish_allocation(problem, goal_of, terms=terms)
 
 
-ALLOCATORS: dict[str, type[NearestAllocator]] = {"nearest": NearestAllocator}
+ALLOCATORS: dict[str, Callable[[], Allocator]] = {
+    "ip": IpAllocator,
+    "incremental": IncrementalAllocator,
+    "nearest": NearestAllocator,
+}
 
 
 def make_allocator(name: str) -> Allocator:
