@@ -8,8 +8,17 @@ from pathlib import Path
 import pytest
 
 REPO = Path(__file__).resolve().parents[1]
-PACKAGES = ("protocol", "gridmap", "agents", "coordinator", "sims", "experiments", "cli")
-_LIBRARIES = {"protocol", "gridmap", "agents", "coordinator"}
+PACKAGES = (
+    "protocol",
+    "gridmap",
+    "agents",
+    "coordinator",
+    "recording",
+    "sims",
+    "experiments",
+    "cli",
+)
+_LIBRARIES = {"protocol", "gridmap", "agents", "coordinator", "recording"}
 #: What each package may import from the project (DESIGN.md "Dependency direction":
 #: protocol <- gridmap <- {agents, coordinator} <- sims <- experiments <- cli).
 ALLOWED = {
@@ -17,6 +26,8 @@ ALLOWED = {
     "gridmap": {"gridmap", "protocol"},
     "agents": {"agents", "gridmap", "protocol"},
     "coordinator": {"coordinator", "gridmap", "protocol"},
+    # Recording, live view and replay: a layer beside the coordinator.
+    "recording": {"recording", "gridmap", "protocol"},
     "sims": {"sims"} | _LIBRARIES,
     "experiments": {"experiments", "sims"} | _LIBRARIES,
     # cli/ is the composition root behind every console script: the one exemption.

@@ -1,0 +1,194 @@
+"""``tandem-record``: record a fleet's bus to MCAP (and show it live in Foxglove).
+
+Also the in-process recording behind ``tandem-sim explore --record FILE --live``
+(:func:`explore_recorded`).
+"""
+
+from __future__ import annotations
+
+import argparse
+import logging
+import sys
+import threading
+from collections.abc import Callable, Sequence
+from pathlib import Path
+from typing import NoReturn
+
+from cli.common import (
+    USER_ERRORS,
+    CliError,
+    HelpFormatter,
+    add_bus_arguments,
+    add_version,
+    bus_config_from_args,
+    configure_logging,
+    exit_process,
+    fail,
+    stop_on_signals,
+)
+from coordinator.services.exploration import IterationInfo
+from coordinator.services.summary import FloorCoverage
+from protocol.bus import BusConfig
+from protocol.errors import ConnectInterruptedError
+from recording import ANY_FLEET, DEFAULT_LIVE_PORT, Recorder, RecordingError, run_recorder
+from sims.endpoints import free_loopback_endpoint
+from sims.explore import ExploreRun, Progress
+from sims.fleet import ExploreScenario, resolve_starts, run_in_process
+from sims.worlds import load_world
+
+__all__ = ["build_parser", "explore_recorded", "main", "run"]
+
+DESCRIPTION = """\
+Record every message a fleet publishes on the bus into an MCAP file (key as topic, receive
+time, msgpack payload), with the merged map, vehicle poses, paths, assignments, frontiers
+and routes as Foxglove channels. --live also serves them to Foxglove over a WebSocket
+(open ws://localhost:8765 in the Foxglove app). Stop with Ctrl-C; the file is complete then.
+
+example:
+  tandem-record --out run.mcap --fleet default -e tcp/127.0.0.1:7447 --live"""
+DEFAULT_CONNECT = "tcp/127.0.0.1:7447"
+#: What this command reports as a user error (exit 2).
+ERRORS: tuple[type[Exception], ...] = (*USER_ERRORS, RecordingError)
+PROG = "tandem-record"
+log = logging.getLogger(PROG)
+
+
+def build_parser() -> argparse.ArgumentParser:
+    """The command line of ``tandem-record``."""
+    parser = argparse.ArgumentParser(
+        prog=PROG, description=DESCRIPTION, formatter_class=HelpFormatter
+    )
+    add_bus_arguments(parser, default_mode="client")
+    parser.add_argument("--out", type=Path, default=None, help="the MCAP file to write")
+    parser.add_argument(
+        "--fleet", default="default", help=f"fleet to record (one key chunk; {ANY_FLEET!r}: all)"
+    )
+    parser.add_argument("--overwrite", action="store_true", help="replace an existing --out")
+    parser.add_argument("--live", action="store_true", help="serve the Foxglove live view")
+    parser.add_argument(
+        "--live-port", type=int, default=DEFAULT_LIVE_PORT, help="port of the live view"
+    )
+    parser.add_argument(
+        "--duration-s", type=float, default=None, help="stop after this many seconds"
+    )
+    parser.add_argument("-v", "--verbose", action="store_true", help="log at INFO")
+    add_version(parser)
+    return parser
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Record until SIGINT, SIGTERM or ``--duration-s``."""
+    words = list(sys.argv[1:] if argv is None else argv)
+    parser = build_parser()
+    args = parser.parse_args(words)
+    configure_logging(args.verbose, default=logging.WARNING)
+    if args.out is None and not args.live:
+        parser.error("give --out FILE, --live, or both")
+    if args.duration_s is not None and not args.duration_s > 0:
+        parser.error(f"--duration-s must be > 0, got {args.duration_s}")
+    if not args.connect and args.mode == "client":
+        args.connect = [DEFAULT_CONNECT]
+    stop = stop_on_signals()
+    timer = None
+    try:
+        config = bus_config_from_args(args)
+        with Recorder(
+            args.out,
+            live=args.live,
+            port=args.live_port,
+            overwrite=args.overwrite,
+            metadata={"fleet": args.fleet, "command": "tandem-record"},
+        ) as recorder:
+            if recorder.live_port is not None:
+                print(f"{PROG}: live view on ws://localhost:{recorder.live_port}", file=sys.stderr)
+            if args.duration_s is not None:
+                timer = threading.Timer(args.duration_s, stop.set)
+                timer.daemon = True
+                timer.start()
+            try:
+                count = run_recorder(config, recorder, stop, fleet=args.fleet)
+            except ConnectInterruptedError:
+                count = 0  # stopped while waiting for a router: an empty, valid file
+        where = f" to {args.out}" if args.out is not None else ""
+        print(f"{PROG}: recorded {count} bus messages on {len(recorder.counts)} keys{where}")
+    except ERRORS as exc:
+        return fail(PROG, exc)
+    finally:
+        if timer is not None:
+            timer.cancel()
+    return stop.exit_code if stop.by_signal else 0
+
+
+def explore_recorded(
+    scenario: ExploreScenario,
+    *,
+    record: Path | None,
+    live: bool,
+    live_port: int = DEFAULT_LIVE_PORT,
+    progress: Progress | None = None,
+    stop: threading.Event | None = None,
+) -> ExploreRun:
+    """``sims.explore.explore`` in one process, with the fleet's bus recorded and/or live.
+
+    The recorder is a client session of the fleet's router (sims.fleet.run_in_process), on a
+    thread; an agent's first deltas published before it connected are fetched by a resync
+    query (recording.recorder.BusRecorder).
+
+    Raises:
+        CliError: the recording cannot start (the file exists, the port is taken).
+        SimError: as ``explore``.
+    """
+    truth = load_world(scenario.world)
+    endpoint = free_loopback_endpoint()
+    try:
+        recorder = Recorder(
+            record,
+            live=live,
+            port=live_port,
+            metadata={"fleet": scenario.fleet, "world": scenario.world, "command": "tandem-sim"},
+        )
+    except RecordingError as exc:
+        raise CliError(str(exc)) from exc
+    if recorder.live_port is not None:
+        print(f"tandem-sim: live view on ws://localhost:{recorder.live_port}", file=sys.stderr)
+    done = threading.Event()
+    failures: list[BaseException] = []
+
+    def record_main() -> None:
+        config = BusConfig(mode="client", connect=(endpoint,), shared_memory=False)
+        try:
+            run_recorder(config, recorder, done, fleet=scenario.fleet)
+        except ConnectInterruptedError:
+            pass  # the run ended before the recorder reached its router
+        except BaseException as exc:  # reported below, never lost in a thread
+            failures.append(exc)
+
+    on_iteration: Callable[[IterationInfo], None] | None = None
+    if progress is not None:
+        meter = FloorCoverage(truth, resolve_starts(scenario, truth))
+        report = progress
+
+        def on_iteration(info: IterationInfo) -> None:
+            if info.cells is not None:
+                report(meter.of(info.cells), info.iteration + 1)
+
+    thread = threading.Thread(target=record_main, name="recorder-session", daemon=True)
+    with recorder:
+        thread.start()
+        try:
+            result = run_in_process(scenario, progress=on_iteration, endpoint=endpoint, stop=stop)
+        finally:
+            done.set()
+            thread.join(timeout=15)
+    if failures:
+        raise CliError(f"the recording failed: {failures[0]}") from failures[0]
+    return ExploreRun(scenario=scenario, result=result, truth=truth)
+
+
+def run() -> NoReturn:
+    """The console script: :func:`main`, then a hard exit with its code (see ``exit_process``)."""
+    exit_process(main)
+
+
+if __name__ == "__main__":
+    run()

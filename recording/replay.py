@@ -1,0 +1,106 @@
+"""Replaying a recording: its raw bus messages republished on their keys, in order.
+
+Messages go out in receive-time order, paced by the recorded gaps divided by ``speed``
+(``inf``: no waiting), each with the QoS its original publisher used. ``fleet`` moves them
+onto another fleet's keys, so a replay does not mix with a live fleet of the same name. A
+put made before Zenoh knows a remote subscriber is dropped, so every key's publisher is
+declared first and the replay waits (up to ``wait_s``) for subscribers to match.
+"""
+
+from __future__ import annotations
+
+import math
+import threading
+import time
+from collections.abc import Callable
+from dataclasses import dataclass
+
+from protocol.bus import Bus, Publisher, wait_until
+from protocol.keys import ROOT, check_chunk
+from recording.errors import RecordingError
+from recording.reader import BusMessage, Recording
+from recording.topics import qos_of_key, replay_key
+
+__all__ = ["ReplayResult", "check_speed", "replay", "retarget"]
+
+
+@dataclass(frozen=True, slots=True, kw_only=True)
+class ReplayResult:
+    """What a replay did: messages published, keys used, wall time, and whether it stopped."""
+
+    published: int
+    keys: int
+    wall_time_s: float
+    stopped: bool
+    matched: bool
+
+
+def check_speed(speed: float) -> float:
+    """``speed`` if it is > 0 (``inf`` allowed), else RecordingError."""
+    if math.isnan(speed) or speed <= 0:
+        raise RecordingError(f"speed must be > 0 (inf: as fast as possible), got {speed}")
+    return speed
+
+
+def retarget(key: str, fleet: str | None) -> str:
+    """The key to publish a recorded key on: its map key for a resync, another fleet's."""
+    out = replay_key(key)
+    if fleet is None:
+        return out
+    parts = out.split("/")
+    if len(parts) < 3 or parts[0] != ROOT:
+        raise RecordingError(f"recorded key {key!r} is not a tandem key")
+    parts[1] = check_chunk(fleet, "fleet")
+    return "/".join(parts)
+
+
+def replay(
+    bus: Bus,
+    recording: Recording,
+    *,
+    speed: float = 1.0,
+    fleet: str | None = None,
+    wait_s: float = 2.0,
+    stop: threading.Event | None = None,
+    clock: Callable[[], float] = time.monotonic,
+) -> ReplayResult:
+    """Publish ``recording``'s bus messages on ``bus``.
+
+    Raises:
+        RecordingError: a bad speed or fleet, or a recorded key that is not tandem's.
+        BusError: the session refused a put (it closed).
+    """
+    check_speed(speed)
+    stop = stop if stop is not None else threading.Event()
+    plan: list[tuple[BusMessage, Publisher]] = []
+    publishers: dict[str, Publisher] = {}
+    for message in recording.messages:
+        key = retarget(message.key, fleet)
+        publisher = publishers.get(key)
+        if publisher is None:
+            publisher = bus.publisher(key, qos_of_key(key))
+            publishers[key] = publisher
+        plan.append((message, publisher))
+    matched = wait_until(
+        lambda: stop.is_set() or all(p.matched() for p in publishers.values()), wait_s
+    )
+    started = clock()
+    published = 0
+    first_ns = plan[0][0].log_time_ns if plan else 0
+    for message, publisher in plan:
+        if math.isfinite(speed):
+            due = started + (message.log_time_ns - first_ns) / 1e9 / speed
+            delay = due - clock()
+            if delay > 0 and stop.wait(delay):
+                break
+        if stop.is_set():
+            break
+        publisher.put(message.payload)
+        published += 1
+    return ReplayResult(
+        published=published,
+        keys=len(publishers),
+        wall_time_s=clock() - started,
+        stopped=published < len(plan),
+        matched=matched and not stop.is_set(),
+    )
