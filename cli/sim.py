@@ -19,6 +19,7 @@ from typing import Any, NoReturn
 
 from cli.common import (
     USER_ERRORS,
+    CliError,
     ConfigFile,
     HelpFormatter,
     ListWorlds,
@@ -119,6 +120,12 @@ def _register_explore(subparsers: argparse._SubParsersAction[argparse.ArgumentPa
         "--processes", action="store_true", help="one OS process per vehicle + coordinator"
     )
     parser.add_argument("--no-progress", action="store_true", help="no progress bar")
+    parser.add_argument(
+        "--record", type=Path, default=None, metavar="FILE", help="record the bus to this MCAP file"
+    )
+    parser.add_argument(
+        "--live", action="store_true", help="serve the Foxglove live view on ws://localhost:8765"
+    )
     parser.add_argument("--list-worlds", action=ListWorlds)
     parser.set_defaults(func=_run_explore, parser=parser)
 
@@ -141,6 +148,10 @@ def _run_explore(args: argparse.Namespace, argv: Sequence[str]) -> int:
 
     scenario = _scenario(args, argv)
     check_out_dir(args.out)
+    if (args.record is not None or args.live) and args.processes:
+        raise CliError("--record and --live run the fleet in this process: drop --processes")
+    if args.record is not None and args.record.exists():
+        raise CliError(f"--record {args.record} exists (give another file, or remove it)")
     if args.save_map is not None:
         check_out_dir(Path(args.save_map).parent)
     with Progress(
@@ -156,7 +167,14 @@ def _run_explore(args: argparse.Namespace, argv: Sequence[str]) -> int:
             bar.update(task, completed=100.0 * coverage, it=iterations)
 
         try:
-            run = explore(scenario, processes=args.processes, progress=progress, stop=stop)
+            if args.record is not None or args.live:
+                from cli.record import explore_recorded
+
+                run = explore_recorded(
+                    scenario, record=args.record, live=args.live, progress=progress, stop=stop
+                )
+            else:
+                run = explore(scenario, processes=args.processes, progress=progress, stop=stop)
         except FleetStoppedError as exc:
             if not stop.by_signal:
                 raise
