@@ -424,6 +424,9 @@ def finish_allocation(
     terms = problem_terms(problem) if terms is None else terms
     recall = {} if recall is None else recall
     ids = problem.robot_ids
+    for robot, goal in goal_of.items():
+        if goal is not None and not 0 <= goal < len(problem.goals):
+            raise AllocationError(f"goal_of[{robot!r}] = {goal} is not an index into goals")
     launch = {
         ids[i]: ids[int(terms.leader[i])]
         for i in np.flatnonzero(terms.is_passive)
@@ -485,12 +488,12 @@ def violations(
     if set(goal_of) != set(ids):
         found.append(f"goal_of must name every robot exactly: {sorted(goal_of)} vs {sorted(ids)}")
         return found
+    out = [r for r, g in goal_of.items() if g is not None and not 0 <= g < len(problem.goals)]
+    if out:
+        return [f"{r}: goal {goal_of[r]} out of range" for r in out]
     holder: dict[int, str] = {}
     for robot, goal in goal_of.items():
         if goal is None:
-            continue
-        if not 0 <= goal < len(problem.goals):
-            found.append(f"{robot}: goal {goal} out of range")
             continue
         if not terms.allowed[index[robot], goal]:
             found.append(f"{robot}: goal {goal} is of the wrong kind or unreachable")
