@@ -68,7 +68,7 @@ def build_parser() -> argparse.ArgumentParser:
         "--wait-s",
         type=float,
         default=2.0,
-        help="wait this long for subscribers to match before the first put",
+        help="wait this long for a subscriber to match before the first put",
     )
     parser.add_argument(
         "--info", action="store_true", help="print the recording's summary (JSON) and exit"

@@ -4,7 +4,10 @@ Messages go out in receive-time order, paced by the recorded gaps divided by ``s
 (``inf``: no waiting), each with the QoS its original publisher used. ``fleet`` moves them
 onto another fleet's keys, so a replay does not mix with a live fleet of the same name. A
 put made before Zenoh knows a remote subscriber is dropped, so every key's publisher is
-declared first and the replay waits (up to ``wait_s``) for subscribers to match.
+declared first and the replay waits (up to ``wait_s``) until a subscriber matches one of
+them: a consumer declares its subscriptions together (a coordinator: maps, statuses and
+reports), so once one matches the others do, while keys nobody subscribes to (poses, for a
+coordinator) would never match.
 """
 
 from __future__ import annotations
@@ -14,14 +17,33 @@ import threading
 import time
 from collections.abc import Callable
 from dataclasses import dataclass
+from typing import Protocol
 
-from protocol.bus import Bus, Publisher, wait_until
+from protocol.bus import wait_until
 from protocol.keys import ROOT, check_chunk
+from protocol.port import QosClass
 from recording.errors import RecordingError
 from recording.reader import BusMessage, Recording
 from recording.topics import qos_of_key, replay_key
 
-__all__ = ["ReplayResult", "check_speed", "replay", "retarget"]
+__all__ = ["ReplayBus", "ReplayPublisher", "ReplayResult", "check_speed", "replay", "retarget"]
+
+
+class ReplayPublisher(Protocol):
+    """A declared publisher that can say whether a remote subscriber matches it."""
+
+    def put(self, payload: bytes) -> None:
+        """Publish one payload."""
+
+    def matched(self) -> bool:
+        """Whether at least one remote subscriber is known."""
+
+
+class ReplayBus(Protocol):
+    """The part of :class:`protocol.bus.Bus` a replay uses."""
+
+    def publisher(self, key: str, qos: QosClass) -> ReplayPublisher:
+        """Declare (once per key) a publisher with the QoS of ``qos``."""
 
 
 @dataclass(frozen=True, slots=True, kw_only=True)
@@ -55,7 +77,7 @@ def retarget(key: str, fleet: str | None) -> str:
 
 
 def replay(
-    bus: Bus,
+    bus: ReplayBus,
     recording: Recording,
     *,
     speed: float = 1.0,
@@ -72,8 +94,8 @@ def replay(
     """
     check_speed(speed)
     stop = stop if stop is not None else threading.Event()
-    plan: list[tuple[BusMessage, Publisher]] = []
-    publishers: dict[str, Publisher] = {}
+    plan: list[tuple[BusMessage, ReplayPublisher]] = []
+    publishers: dict[str, ReplayPublisher] = {}
     for message in recording.messages:
         key = retarget(message.key, fleet)
         publisher = publishers.get(key)
@@ -82,7 +104,7 @@ def replay(
             publishers[key] = publisher
         plan.append((message, publisher))
     matched = wait_until(
-        lambda: stop.is_set() or all(p.matched() for p in publishers.values()), wait_s
+        lambda: stop.is_set() or any(p.matched() for p in publishers.values()), wait_s
     )
     started = clock()
     published = 0

@@ -1,0 +1,81 @@
+"""A recorded in-process exploration: its map is in the file, and replay rebuilds it exactly.
+
+A fresh ExplorationCoordinator cannot be re-run on a replay alone (it admits agents by
+liveliness tokens and answers with new orders, which recorded agents cannot follow), so
+the replayed deltas are fused the way its fusion does it: one MapReplica over every
+agent's deltas on ``tandem/<fleet>/agent/*/map``.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from cli.record import explore_recorded
+from gridmap.replica import MapReplica
+from protocol import codec
+from protocol.bus import Bus, BusConfig, wait_until
+from protocol.messages import MapDelta
+from protocol.port import Inbox
+from recording import final_maps, read_recording, replay
+from sims.explore import ExploreRun
+from sims.fleet import ExploreScenario
+
+
+@pytest.fixture(scope="module")
+def recorded(tmp_path_factory: pytest.TempPathFactory) -> tuple[ExploreRun, Path]:
+    """Two UGVs explore for four iterations with the bus recorded."""
+    path = tmp_path_factory.mktemp("explore") / "run.mcap"
+    scenario = ExploreScenario(world="room_with_corner", ugvs=2, max_iterations=4, fleet="rec")
+    return explore_recorded(scenario, record=path, live=False), path
+
+
+def test_the_recorded_coordinator_map_is_the_runs_merged_map(
+    recorded: tuple[ExploreRun, Path],
+) -> None:
+    """The coordinator's last broadcast in the file equals the run's merged map."""
+    run, path = recorded
+    maps = final_maps(read_recording(path), coordinator_only=True)
+    geometry, cells = maps["floor"]
+    assert geometry == run.result.geometry
+    np.testing.assert_array_equal(cells, run.result.cells)
+
+
+def test_every_agent_published_its_deltas_in_the_file(recorded: tuple[ExploreRun, Path]) -> None:
+    """Each agent's recorded deltas, with any resync snapshot, join to the merged map."""
+    run, path = recorded
+    recording = read_recording(path)
+    keys = {m.key for m in recording.messages if m.key.endswith("/map")}
+    assert keys == {f"tandem/rec/{who}/map" for who in ("coord", "agent/ugv1", "agent/ugv2")}
+    np.testing.assert_array_equal(final_maps(recording)["floor"][1], run.result.cells)
+
+
+def test_replaying_the_agents_deltas_rebuilds_the_merged_map_exactly(
+    recorded: tuple[ExploreRun, Path], endpoint: str
+) -> None:
+    """A fresh fusion fed by tandem-replay's puts ends with exactly the recorded merged map."""
+    run, path = recorded
+    recording = read_recording(path)
+    wanted = sum(1 for m in recording.messages if "/agent/" in m.key and "/map" in m.key)
+    fusion = MapReplica(run.result.geometry)
+    inbox = Inbox()
+    taken = 0
+    with (
+        Bus(BusConfig(mode="router", listen=(endpoint,), shared_memory=False)),
+        Bus(BusConfig(mode="client", connect=(endpoint,), shared_memory=False)) as coord_bus,
+        Bus(BusConfig(mode="client", connect=(endpoint,), shared_memory=False)) as replay_bus,
+    ):
+        coord_bus.subscribe("tandem/fresh/agent/*/map", inbox, "map")
+        replay(replay_bus, recording, speed=float("inf"), fleet="fresh", wait_s=10)
+
+        def fused_all() -> bool:
+            nonlocal taken
+            for envelope in inbox.drain():
+                fusion.offer(codec.decode(envelope.payload, MapDelta))
+                taken += 1
+            return taken >= wanted
+
+        assert wait_until(fused_all, 15)
+    np.testing.assert_array_equal(fusion.cells, run.result.cells)
