@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import argparse
 import logging
+import socket
 import sys
 import threading
 from collections.abc import Callable, Sequence
@@ -156,6 +157,8 @@ def explore_recorded(
 
     def record_main() -> None:
         config = BusConfig(mode="client", connect=(endpoint,), shared_memory=False)
+        if not _wait_for_listener(endpoint, done):
+            return  # the run ended before its router listened
         try:
             run_recorder(config, recorder, done, fleet=scenario.fleet)
         except ConnectInterruptedError:
@@ -183,6 +186,22 @@ def explore_recorded(
     if failures:
         raise CliError(f"the recording failed: {failures[0]}") from failures[0]
     return ExploreRun(scenario=scenario, result=result, truth=truth)
+
+
+def _wait_for_listener(endpoint: str, done: threading.Event, poll_s: float = 0.005) -> bool:
+    """Wait until a TCP endpoint (``tcp/HOST:PORT``) accepts connections, or ``done``.
+
+    The recorder's client session opens once the fleet's router listens, so it neither
+    warns that it is waiting nor sleeps out a Zenoh connect attempt.
+    """
+    host, _, port = endpoint.removeprefix("tcp/").rpartition(":")
+    while not done.is_set():
+        try:
+            with socket.create_connection((host, int(port)), timeout=0.5):
+                return True
+        except OSError:
+            done.wait(poll_s)
+    return False
 
 
 def run() -> NoReturn:
