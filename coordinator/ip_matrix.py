@@ -188,8 +188,13 @@ def solve_matrix(
     separation: bool = True,
     time_limit_s: float = 10.0,
     mip_rel_gap: float = 1e-9,
+    presolve: bool = False,
 ) -> Allocation:
-    """Build and solve the matrix form; the allotment with build and solve times."""
+    """Build and solve the matrix form; the allotment with build and solve times.
+
+    Args:
+        presolve: run HiGHS's presolve and symmetry detection (off by default, see below).
+    """
     t0 = time.perf_counter()
     terms = problem_terms(problem)
     model = build_matrix(problem, terms, visibility=visibility, separation=separation)
@@ -202,6 +207,13 @@ def solve_matrix(
     h.setOptionValue("output_flag", False)
     h.setOptionValue("time_limit", float(time_limit_s))
     h.setOptionValue("mip_rel_gap", float(mip_rel_gap))
+    # These programs are small (a few hundred rows and columns) and their LP relaxation is
+    # nearly integral (0-1 branch-and-bound nodes): HiGHS's presolve and symmetry detection
+    # cost more than they save. Measured by benchmarks/bench_ip.py (8 agents, 100 goals):
+    # median solve 18-25 ms without them against 50-110 ms with them, same objectives.
+    if not presolve:
+        h.setOptionValue("presolve", "off")
+        h.setOptionValue("mip_detect_symmetry", False)
     a = model.matrix
     h.passModel(
         n_cols,
