@@ -251,3 +251,12 @@ def test_overlapping_regions_take_the_taller_surface() -> None:
     assert world.heights_m[2, 2] == pytest.approx(0.5)
     assert world.heights_m[2, 4] == pytest.approx(0.9)
     assert world.heights_m[2, 6] == pytest.approx(0.9)
+
+
+def test_the_documented_example_loads(tmp_path: Path) -> None:
+    """The world file shown in docs/worlds.md loads (with a room map beside it)."""
+    text = (REPO / "docs" / "worlds.md").read_text(encoding="utf-8")
+    example = text.split("```yaml\n", 1)[1].split("```", 1)[0]
+    world = load_world_file(write_world(tmp_path, example))
+    assert [r.name for r in world.regions] == ["desk1", "table"]
+    assert len(world.starts.ugv) == 2 and len(world.starts.mav) == 1
