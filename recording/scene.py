@@ -180,7 +180,7 @@ def pose_in_frame(
 
 
 def _polyline(xy: npt.NDArray[np.floating], z_m: float) -> list[Point3]:
-    return [Point3(x=float(x), y=float(y), z=z_m) for x, y in np.asarray(xy, dtype=float)]
+    return [Point3(x=x, y=y, z=z_m) for x, y in np.asarray(xy, dtype=float).tolist()]
 
 
 def path_entity(

@@ -52,8 +52,9 @@ __all__ = ["GRID_PERIOD_S", "FleetView", "GapHandler"]
 log = logging.getLogger(__name__)
 
 #: Shortest wall time between two grids of one layer from agents' deltas (a grid is 2 bytes
-#: a cell); a coordinator broadcast (one per iteration) always publishes the grid.
-GRID_PERIOD_S: Final = 0.5
+#: a cell); a coordinator broadcast (one per iteration) always publishes the grid, and the
+#: frontier cells with it (they cost more to draw than the grid: an entity point per cell).
+GRID_PERIOD_S: Final = 1.0
 #: Called with (fleet, agent id) when an agent's deltas show a gap.
 GapHandler = Callable[[str, str], None]
 
@@ -200,7 +201,7 @@ class FleetView:
         if self._dirty.get(delta.layer) and (
             from_coordinator or t_ns - self._grid_ns[delta.layer] >= self.grid_period_ns
         ):
-            self._publish_grid(delta.layer, t_ns)
+            self._publish_grid(delta.layer, t_ns, frontiers=from_coordinator)
 
     def _gap(self, key: str, delta: MapDelta) -> None:
         if (delta.agent_id, delta.epoch) in self._gaps:
@@ -214,7 +215,7 @@ class FleetView:
         if self.on_gap is not None:
             self.on_gap(key.split("/")[1], delta.agent_id)
 
-    def _publish_grid(self, layer: Layer, t_ns: int) -> None:
+    def _publish_grid(self, layer: Layer, t_ns: int, *, frontiers: bool = True) -> None:
         replica = self.maps[layer]
         geometry = replica.geometry
         self._grid_channels[layer].log(
@@ -222,7 +223,7 @@ class FleetView:
         )
         self._dirty[layer] = False
         self._grid_ns[layer] = t_ns
-        if layer == "floor":
+        if layer == "floor" and frontiers:
             self._publish_frontiers(replica.cells, geometry, t_ns)
 
     def _publish_frontiers(

@@ -119,3 +119,26 @@ def test_replay_refuses_a_bad_speed(speed: str, capsys: pytest.CaptureFixture[st
         replay_cli.main(["x.mcap", "--speed", speed])
     assert exit_info.value.code == 2
     assert "--speed" in capsys.readouterr().err
+
+
+def test_sigint_ends_a_recording_with_a_complete_file(endpoint: str, tmp_path: Path) -> None:
+    """Ctrl-C: exit 130, and the file reads back whole (footer, CRCs)."""
+    import signal
+    import subprocess
+    import sys
+
+    out = tmp_path / "run.mcap"
+    with Bus(_router(endpoint)):
+        proc = subprocess.Popen(
+            [sys.executable, "-m", "cli.record", "--out", str(out), "--fleet", "f", "-e", endpoint],
+            stderr=subprocess.PIPE,
+        )
+        try:
+            assert wait_until(out.exists, 20)
+            proc.send_signal(signal.SIGINT)
+            assert proc.wait(timeout=20) == 130
+        finally:
+            if proc.poll() is None:
+                proc.kill()
+                proc.wait()
+    assert read_recording(out).messages == ()
