@@ -11,7 +11,8 @@ Typical use::
 Pieces: ``reduce_to_gtsp`` (visibility graph, metric completion, clusters), the solver
 family behind the ``GtspSolver`` protocol (module ``solver``), one module per solver
 (``exact``: ``ExactSolver`` over ``MilpSolver`` and ``SymmetricGtspSolver``; ``routing``:
-``RoutingSolver``; ``noon_bean_solver``: ``NoonBeanSolver``; ``brute``:
+``RoutingSolver``; ``pyvrp_solver``: ``PyVrpSolver`` and the registry's ``HeuristicSolver``;
+``noon_bean_solver``: ``NoonBeanSolver``; ``brute``:
 ``BruteForceSolver``) and their registry ``SOLVERS`` (name -> factory, read by
 ``make_solver``), the Noon–Bean reduction to an ATSP (``build_atsp``/``decode_tour``) and the
 GTSPLIB reader (``read_gtsplib``).
@@ -43,6 +44,7 @@ from coordinator.watchman.noon_bean_solver import ATSP_SCALE, NoonBeanSolver
 from coordinator.watchman.plan import WatchmanPlan, plan_inspection
 from coordinator.watchman.problem import Camera, DepotMode, InspectionProblem, Viewpoint
 from coordinator.watchman.problem_file import load_problem, parse_problem
+from coordinator.watchman.pyvrp_solver import HeuristicSolver, PyVrpSolver
 from coordinator.watchman.registry import SOLVERS, make_solver
 from coordinator.watchman.routing import RoutingSolver
 from coordinator.watchman.solver import GtspSolver, SolverFactory
@@ -63,11 +65,13 @@ __all__ = [
     "GtspLocalSearch",
     "GtspSolution",
     "GtspSolver",
+    "HeuristicSolver",
     "InspectionProblem",
     "MilpSolver",
     "NoonBeanSolver",
     "Pairing",
     "PolygonEnvironment",
+    "PyVrpSolver",
     "RoutingSolver",
     "SolverFactory",
     "Viewpoint",

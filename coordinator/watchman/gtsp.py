@@ -147,6 +147,8 @@ class GtspSolution:
         lower_bound: proven lower bound on the optimum (``0`` if none).
         proven_optimal: the solver proved ``cost`` optimal (to its tolerance).
         solve_time_s: wall time spent.
+        time_to_best_s: wall time at which the returned routes were found (``None``: the
+            solver does not report it).
         rounding_error_bound: worst-case effect of integer scaling on the optimality of
             ``cost`` (0 when the solver works on the real costs).
         solver: name of the solver that produced the routes.
@@ -160,6 +162,7 @@ class GtspSolution:
     lower_bound: float = 0.0
     proven_optimal: bool = False
     solve_time_s: float = 0.0
+    time_to_best_s: float | None = None
     rounding_error_bound: float = 0.0
     solver: str = field(default="")
     nodes: int = 0

@@ -11,18 +11,19 @@ from coordinator.errors import WatchmanError
 from coordinator.watchman.brute import brute_force_solver
 from coordinator.watchman.exact import exact_solver
 from coordinator.watchman.noon_bean_solver import noon_bean, routing_tsp
-from coordinator.watchman.routing import routing_solver
+from coordinator.watchman.pyvrp_solver import heuristic_solver
 from coordinator.watchman.solver import GtspSolver, SolverFactory
 
 __all__ = ["SOLVERS", "make_solver"]
 
 #: Every watchman solver by name. ``exact``: HiGHS branch and cut (symmetric fast path on
-#: GTSPLIB-like tours) seeded by OR-Tools; ``heuristic``: OR-Tools guided local search;
+#: GTSPLIB-like tours) seeded by the heuristic; ``heuristic``: PyVRP's iterated local search
+#: (with OR-Tools beside it where clusters overlap, see ``HeuristicSolver``);
 #: ``noon-bean``: the thesis's route (§2.4), the Noon–Bean ATSP solved by OR-Tools;
 #: ``brute-force``: enumeration, the oracle for instances of at most 7 vertices.
 SOLVERS: dict[str, SolverFactory] = {
     "exact": exact_solver,
-    "heuristic": routing_solver,
+    "heuristic": heuristic_solver,
     "noon-bean": noon_bean(routing_tsp),
     "brute-force": brute_force_solver,
 }
