@@ -7,7 +7,8 @@ sight on the grid within 5 m, C = 1.5 m) and prints, for a homogeneous team (8 U
 mixed one (4 UGVs + 4 MAVs, 60 UGV + 40 MAV goals):
 
 * the ``ip`` matrix fast path: median build and solve time (target: build + solve <= 50 ms);
-* the same with HiGHS's presolve and symmetry detection on (its defaults), and the ratio;
+* the same matrix given to HiGHS as a plain MIP (its default options, no LP first), and the
+  ratio;
 * the cvxpy model on the same instances: median total and the cvxpy / matrix ratio;
 * the incremental greedy on the same instances: median time, and the IP's objective gain.
 """
@@ -125,7 +126,7 @@ def bench(label: str, problems: list[AllocationProblem], n_cvxpy: int) -> None:
         build.append(got.build_time_s)
         solve.append(got.solve_time_s)
         total.append(got.build_time_s + got.solve_time_s)
-        with_presolve = solve_matrix(p, presolve=True)
+        with_presolve = solve_matrix(p, presolve=True, lp_first=False)
         presolved.append(with_presolve.build_time_s + with_presolve.solve_time_s)
         if abs(with_presolve.objective - got.objective) > 1e-6 * max(1.0, abs(got.objective)):
             raise SystemExit(f"presolve {with_presolve.objective} != {got.objective}")
@@ -153,8 +154,8 @@ def bench(label: str, problems: list[AllocationProblem], n_cvxpy: int) -> None:
         f"{'met' if mt <= 50 else 'NOT met'}"
     )
     print(
-        f"  ip (matrix, HiGHS presolve on) median total {_ms(presolved):6.2f} ms; "
-        f"presolve on / off = {_ms(presolved) / mt:.1f}x"
+        f"  ip (matrix, plain HiGHS MIP: presolve on, no LP first) median total "
+        f"{_ms(presolved):6.2f} ms; plain / fast path = {_ms(presolved) / mt:.1f}x"
     )
     mc = _ms(cvx_total)
     print(

@@ -35,6 +35,10 @@ __all__ = ["MatrixModel", "build_matrix", "solve_matrix"]
 IntArray = npt.NDArray[np.intp]
 FloatArray = npt.NDArray[np.float64]
 
+#: An LP value this close to 0 or 1 counts as integral (coefficients and bounds are integers,
+#: so the rounded point satisfies every row exactly).
+_INTEGRAL_TOL = 1e-9
+
 
 @dataclass(frozen=True, slots=True, kw_only=True, eq=False)
 class MatrixModel:
@@ -189,11 +193,13 @@ def solve_matrix(
     time_limit_s: float = 10.0,
     mip_rel_gap: float = 1e-9,
     presolve: bool = False,
+    lp_first: bool = True,
 ) -> Allocation:
     """Build and solve the matrix form; the allotment with build and solve times.
 
     Args:
         presolve: run HiGHS's presolve and symmetry detection (off by default, see below).
+        lp_first: solve the LP relaxation first and stop if it is integral (see below).
     """
     t0 = time.perf_counter()
     terms = problem_terms(problem)
@@ -207,14 +213,15 @@ def solve_matrix(
     h.setOptionValue("output_flag", False)
     h.setOptionValue("time_limit", float(time_limit_s))
     h.setOptionValue("mip_rel_gap", float(mip_rel_gap))
-    # These programs are small (a few hundred rows and columns) and their LP relaxation is
-    # nearly integral (0-1 branch-and-bound nodes): HiGHS's presolve and symmetry detection
-    # cost more than they save. Measured by benchmarks/bench_ip.py (8 agents, 100 goals):
-    # median solve 18-25 ms without them against 50-110 ms with them, same objectives.
+    # These programs are small (a few hundred rows and columns): HiGHS's presolve and
+    # symmetry detection cost more than they save. bench_ip.py (8 agents, 100 goals, plain
+    # MIP) measured median solves of 18-25 ms without them against 50-110 ms with them, with
+    # the same objectives; it prints the ratio against HiGHS's defaults on every run.
     if not presolve:
         h.setOptionValue("presolve", "off")
         h.setOptionValue("mip_detect_symmetry", False)
     a = model.matrix
+    first_type = highspy.HighsVarType.kContinuous if lp_first else highspy.HighsVarType.kInteger
     h.passModel(
         n_cols,
         a.shape[0],
@@ -230,11 +237,26 @@ def solve_matrix(
         a.indptr.astype(np.int32),
         a.indices.astype(np.int32),
         a.data.astype(np.float64),
-        np.full(n_cols, int(highspy.HighsVarType.kInteger), dtype=np.int32),
+        np.full(n_cols, int(first_type), dtype=np.int32),
     )
     t1 = time.perf_counter()
+    # The LP relaxation first: when its optimal vertex is already 0-1 it is the optimum of
+    # the integer program (an upper bound that is attained), which bench_ip.py finds in
+    # about three instances out of four at 8 agents / 100 goals (median 1-6 ms instead of
+    # 44-58 ms for branch and cut). Otherwise the same model is solved as a MIP.
     h.run()
-    chosen = np.asarray(h.getSolution().col_value) > 0.5
+    values = np.asarray(h.getSolution().col_value)
+    lp_optimal = h.getModelStatus() == highspy.HighsModelStatus.kOptimal
+    integral = bool(np.all(np.abs(values - np.round(values)) <= _INTEGRAL_TOL))
+    if lp_first and not (lp_optimal and integral):
+        h.changeColsIntegrality(
+            n_cols,
+            np.arange(n_cols, dtype=np.int32),
+            np.full(n_cols, int(highspy.HighsVarType.kInteger), dtype=np.int32),
+        )
+        h.run()
+        values = np.asarray(h.getSolution().col_value)
+    chosen = values > 0.5
     t2 = time.perf_counter()
     return decode(problem, terms, model, chosen, build_time_s=t1 - t0, solve_time_s=t2 - t1)
 

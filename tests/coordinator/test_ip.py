@@ -16,7 +16,7 @@ from coordinator.allocation import (
     violations,
 )
 from coordinator.brute_allocation import brute_force_allocation
-from coordinator.ip_matrix import build_matrix
+from coordinator.ip_matrix import build_matrix, solve_matrix
 from coordinator.ip_model import solve_cvxpy
 from tests.coordinator.allocation_instances import random_problem
 
@@ -154,6 +154,34 @@ def test_minimum_distance_keeps_allotted_goals_apart() -> None:
     got = IpAllocator().allocate(problem)
     taken = sorted(g for g in got.goal_of.values() if g is not None)
     assert taken in ([0, 2], [1, 2])
+
+
+def test_fractional_lp_relaxation_falls_back_to_branch_and_cut() -> None:
+    """Three goals pairwise closer than C: the LP takes half of each (1.5), the IP one (1)."""
+    problem = AllocationProblem(
+        robot_ids=("a", "b", "c"),
+        kinds=("ugv", "ugv", "ugv"),
+        goals=tuple(
+            Goal(frontier_id=j, cell=(j, 0), xy_m=xy)
+            for j, xy in enumerate([(0.0, 0.0), (0.6, 0.0), (0.3, 0.5)])
+        ),
+        costs_m=np.ones((3, 3)),
+        min_separation_m=1.0,
+    )
+    for lp_first in (True, False):
+        got = solve_matrix(problem, lp_first=lp_first)
+        assert got.objective == pytest.approx(1.0)
+        assert violations(problem, got) == []
+    assert brute_force_allocation(problem).objective == pytest.approx(1.0)
+
+
+@pytest.mark.parametrize("seed", range(4))
+def test_lp_first_and_plain_mip_agree(seed: int) -> None:
+    """Stopping at an integral LP optimum gives the branch-and-cut objective."""
+    problem = random_problem(np.random.default_rng(600 + seed), n_ugv=3, n_mav=3, n_ugv_goals=8)
+    fast = solve_matrix(problem)
+    plain = solve_matrix(problem, lp_first=False, presolve=True)
+    assert fast.objective == pytest.approx(plain.objective, rel=1e-9, abs=1e-9)
 
 
 def test_allocation_reports_build_and_solve_times() -> None:
