@@ -50,7 +50,11 @@ example:
 #: Modules with a ``register(subparsers)`` that adds their sub-commands.
 COMMAND_MODULES = ("cli.watchman", "cli.track_solve", "cli.inspection", "cli.track")
 #: Modules that add a sub-command of ``tandem-sim experiment``.
-EXPERIMENT_MODULES = ("cli.experiment_tracking", "cli.experiment_watchman")
+EXPERIMENT_MODULES = (
+    "cli.experiment_gtsplib",
+    "cli.experiment_tracking",
+    "cli.experiment_watchman",
+)
 
 #: ``explore`` flags and the ExploreScenario fields they set.
 _SCENARIO_FLAGS = {

@@ -207,13 +207,18 @@ class HeuristicSolver:
             bound = lp_lower_bound(instance, self.bound_fraction * self.time_limit_s)
         left = max(0.01, self.time_limit_s - (time.perf_counter() - t0))
         share = 1.0 if instance.exactly_one else self.pyvrp_share
-        best = PyVrpSolver(time_limit_s=max(0.01, share * left), seed=self.seed).solve(instance)
-        to_best = (best.time_to_best_s or 0.0) + (time.perf_counter() - t0 - best.solve_time_s)
+        best: GtspSolution | None = None
+        to_best = 0.0
+        try:
+            best = PyVrpSolver(time_limit_s=max(0.01, share * left), seed=self.seed).solve(instance)
+            to_best = (best.time_to_best_s or 0.0) + (time.perf_counter() - t0 - best.solve_time_s)
+        except WatchmanError:
+            pass  # no feasible routes in a tiny slice of time: OR-Tools takes it all
         left = self.time_limit_s - (time.perf_counter() - t0)
-        if share < 1 and left > 0.01:
+        if best is None or (share < 1 and left > 0.01):
             start = time.perf_counter() - t0
-            other = RoutingSolver(time_limit_s=left, bound_fraction=0.0).solve(instance)
-            if other.cost < best.cost - 1e-9 * max(1.0, best.cost):
+            other = RoutingSolver(time_limit_s=max(0.01, left), bound_fraction=0.0).solve(instance)
+            if best is None or other.cost < best.cost - 1e-9 * max(1.0, best.cost):
                 best, to_best = other, start + other.solve_time_s
         return GtspSolution(
             routes=best.routes,
