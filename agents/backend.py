@@ -59,6 +59,9 @@ class RangeSensor(Protocol):
 class PathPlanner(Protocol):
     """Plans a collision-free path for a robot of a given radius on an occupancy grid."""
 
+    #: The robot's radius (m): also what a path planned elsewhere is checked against.
+    robot_radius_m: float
+
     def plan(
         self,
         cells: npt.NDArray[np.int8],

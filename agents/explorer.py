@@ -26,6 +26,7 @@ import numpy.typing as npt
 
 from agents.backend import PathPlanner, RangeSensor, VehicleBackend, VehiclePose
 from agents.base import AgentConfig, VehicleAgent
+from gridmap.paths import path_blocked
 from gridmap.replica import MapReplica, MapWriter
 from protocol import codec, keys
 from protocol.errors import BusError, ProtocolError
@@ -157,6 +158,11 @@ class ExplorerAgent(VehicleAgent):
         assignment = self._pending
         if assignment is None:
             return
+        planned = self._planned_path(assignment)
+        if planned is not None:  # the coordinator's path, clear on this agent's map: go now
+            self._pending = None
+            self._execute(assignment, planned)
+            return
         if assignment.map_seq > self._coord_seq():
             if self.loop.clock() - self._pending_since < self.config.map_wait_s:
                 return
@@ -167,18 +173,45 @@ class ExplorerAgent(VehicleAgent):
         self._pending = None
         self._execute(assignment)
 
-    def _execute(self, assignment: Assignment) -> None:
+    def _planned_path(self, assignment: Assignment) -> list[tuple[float, float]] | None:
+        """The coordinator's path from where this vehicle stands, unless this agent's map
+        blocks it for its radius (then None: the agent waits for the plan's map and plans).
+
+        The agent's map (the coordinator's broadcasts joined with its own cells) never knows
+        more than the fused map the path was planned on, so a path the coordinator found
+        clear for this radius is clear here too and the agent sets off without waiting for
+        the broadcast: the waiting, and the re-planning, are for a path it cannot drive.
+        """
+        if not assignment.has_goal or assignment.path_xy.shape[0] < 2:
+            return None
+        pose = self.vehicle.pose()
+        polyline = [(pose.x_m, pose.y_m), *((float(x), float(y)) for x, y in assignment.path_xy)]
+        plan_map = np.maximum(self.coord_map.cells, self.own_cells)
+        if path_blocked(plan_map, self.geometry, polyline, self.planner.robot_radius_m):
+            log.info(
+                "%s: the coordinator's path of iteration %d is blocked on my map: re-planning",
+                self.config.agent_id,
+                assignment.iteration,
+            )
+            return None
+        return polyline
+
+    def _execute(
+        self, assignment: Assignment, planned: list[tuple[float, float]] | None = None
+    ) -> None:
         start = self.vehicle.pose()
         poses: list[VehiclePose] = []
         outcome: Outcome = "idle"
         if assignment.has_goal:
-            plan_map = np.maximum(self.coord_map.cells, self.own_cells)
-            path = self.planner.plan(
-                plan_map,
-                self.geometry,
-                (start.x_m, start.y_m),
-                (assignment.goal_x_m, assignment.goal_y_m),
-            )
+            path = planned
+            if path is None:
+                plan_map = np.maximum(self.coord_map.cells, self.own_cells)
+                path = self.planner.plan(
+                    plan_map,
+                    self.geometry,
+                    (start.x_m, start.y_m),
+                    (assignment.goal_x_m, assignment.goal_y_m),
+                )
             if path is None:
                 outcome = "unreachable"
             else:

@@ -9,10 +9,10 @@ same run:
   total distance per pair (what making the coarse planner the default changes);
 * ``--warehouse CELLS``: a warehouse of about CELLS cells (see ``bench_scale.warehouse``),
   3 (``--ugv``) UGVs in one process: iteration medians and the coordinator's planning part
-  for the exact planner, the coarse planner with today's agents (which re-plan on the fine
-  grid: capped at ``--exact-iterations``, both take seconds per iteration) and the coarse
-  planner with agents that plan on it too (``gridmap.coarse_planner.CoarsePathPlanner``, wired
-  in here only), whose whole exploration is timed.
+  for the fleets before this release (exact or coarse coordinator, agents that ignore its
+  path and re-plan on the fine grid: capped at ``--exact-iterations``, both take seconds per
+  iteration) and today's fleet (coarse coordinator, agents that drive its path), whose whole
+  exploration is timed.
 
 Medians are over ``--repeat`` interleaved repeats (exact, coarse, exact, coarse, ...).
 """
@@ -41,10 +41,16 @@ BASELINE = Path(__file__).resolve().parents[1] / "tests" / "data" / "explore_bas
 
 
 @contextmanager
-def planner_default(name: str, agents: str = "exact") -> Iterator[None]:
-    """Make ``name`` the default ``ExplorationConfig.planner`` (the one-line switch) and,
-    with ``agents="coarse"``, give simulated agents the coarse path planner."""
+def planner_default(name: str, agents: str = "follow") -> Iterator[None]:
+    """Make ``name`` the default ``ExplorationConfig.planner`` (the one-line switch).
+
+    ``agents="follow"`` is today's fleet: agents drive the coordinator's path (and plan with
+    ``CoarsePathPlanner`` only when their map blocks it). ``agents="replan"`` is the fleet
+    before it (the baseline): agents ignore the coordinator's path, wait for its map and
+    re-plan on the fine grid with ``GridPathPlanner``.
+    """
     import sims.simulated
+    from agents.explorer import ExplorerAgent
     from gridmap.coarse_planner import CoarsePathPlanner
     from gridmap.planning import GridPathPlanner
 
@@ -55,15 +61,19 @@ def planner_default(name: str, agents: str = "exact") -> Iterator[None]:
     defaults["planner"] = name
     # Benchmark-only wiring: the factory looks its planner class up at call time.
     module = vars(sims.simulated)
-    module["GridPathPlanner"] = CoarsePathPlanner if agents == "coarse" else GridPathPlanner
+    planned_path = ExplorerAgent._planned_path
+    if agents == "replan":
+        module["CoarsePathPlanner"] = GridPathPlanner
+        ExplorerAgent._planned_path = lambda self, assignment: None  # type: ignore[method-assign]
     try:
         yield
     finally:
         defaults["planner"] = old
-        module["GridPathPlanner"] = GridPathPlanner
+        module["CoarsePathPlanner"] = CoarsePathPlanner
+        ExplorerAgent._planned_path = planned_path  # type: ignore[method-assign]
 
 
-def summarise(scenario: ExploreScenario, planner: str, agents: str = "exact") -> dict[str, Any]:
+def summarise(scenario: ExploreScenario, planner: str, agents: str = "follow") -> dict[str, Any]:
     """One in-process run's summary with ``planner`` as the default, plus its wall time."""
     with planner_default(planner, agents):
         start = time.perf_counter()
@@ -76,7 +86,7 @@ def default_world(args: argparse.Namespace) -> None:
     """Issue 2's figures: the default world in one process and one process per vehicle."""
     scenario = ExploreScenario(world=args.world, ugvs=args.ugv, seed=args.seed)
     for planner in ("exact", "coarse"):
-        with planner_default(planner):
+        with planner_default(planner, "replan" if planner == "exact" else "follow"):
             start = time.perf_counter()
             one = run_in_process(scenario)
             one_wall = time.perf_counter() - start
@@ -108,7 +118,7 @@ def every_world(args: argparse.Namespace) -> None:
             base = recorded.get((world, seed)) if args.ugv == 3 else None
             wall_exact = float("nan")
             if base is None or args.measure_exact:
-                exact = summarise(scenario, "exact")
+                exact = summarise(scenario, "exact", "replan")
                 wall_exact = exact["bench_wall_s"]
                 base = {"total_distance_m": exact["total_distance_m"],
                         "floor_coverage": exact["coverage"]["floor"]}  # fmt: skip
@@ -129,16 +139,17 @@ def every_world(args: argparse.Namespace) -> None:
 def warehouse_runs(args: argparse.Namespace) -> None:
     """The building-scale figures on a tiled warehouse.
 
-    Three fleets: the exact planner with today's agents (capped at ``--exact-iterations``),
-    the coarse planner with today's agents (same cap; the agents re-plan on the fine grid),
-    and the coarse planner with coarse-planning agents (a whole exploration).
+    Three fleets: the exact planner with re-planning agents (capped at
+    ``--exact-iterations``), the coarse planner with re-planning agents (same cap; the agents
+    re-plan on the fine grid), and today's: the coarse planner with agents that drive its
+    paths (a whole exploration).
     """
     sys.path.insert(0, str(Path(__file__).resolve().parent))
     from bench_scale import warehouse
 
     truth = warehouse(args.warehouse)
     geo = truth.geometry
-    runs: dict[str, list[dict[str, Any]]] = {"exact": [], "coarse": [], "coarse+agents": []}
+    runs: dict[str, list[dict[str, Any]]] = {"exact": [], "coarse": [], "coarse+paths": []}
     with tempfile.TemporaryDirectory(prefix="tandem-bench-") as tmp:
         yaml_path, _ = save_map(truth, Path(tmp) / "warehouse")
         print(f"warehouse {geo.width} x {geo.height} = {geo.size} cells at "
@@ -147,9 +158,9 @@ def warehouse_runs(args: argparse.Namespace) -> None:
         capped = ExploreScenario(world=str(yaml_path), ugvs=args.ugv, seed=args.seed,
                                  max_iterations=args.exact_iterations)  # fmt: skip
         for _ in range(args.repeat):
-            runs["exact"].append(summarise(capped, "exact"))
-            runs["coarse"].append(summarise(capped, "coarse"))
-            runs["coarse+agents"].append(summarise(full, "coarse", "coarse"))
+            runs["exact"].append(summarise(capped, "exact", "replan"))
+            runs["coarse"].append(summarise(capped, "coarse", "replan"))
+            runs["coarse+paths"].append(summarise(full, "coarse", "follow"))
     med = {name: {
         "iteration": statistics.median(r["iteration_time_s"]["median"] for r in rows),
         "planning": statistics.median(r["allocation_time_s"]["median"] for r in rows),
@@ -162,16 +173,17 @@ def warehouse_runs(args: argparse.Namespace) -> None:
         print(f"{name:<15} {1e3 * m['iteration']:>12.1f} {1e3 * m['planning']:>12.1f} "
               f"{base['iteration'] / m['iteration']:>11.1f} "
               f"{base['planning'] / m['planning']:>10.1f}")  # fmt: skip
-    last = runs["coarse+agents"][-1]
-    wall = med["coarse+agents"]["wall"]
-    print(f"whole exploration (coarse planner, coarse agents): completed {last['completed']}, "
+    last = runs["coarse+paths"][-1]
+    wall = med["coarse+paths"]["wall"]
+    print(f"whole exploration (coarse planner, agents on its paths): "
+          f"completed {last['completed']}, "
           f"{last['iterations']} iterations, floor coverage {last['coverage']['floor']:.4f}, "
           f"{last['total_distance_m']:.0f} m, {wall:.1f} s wall (ratio to the 30 s target "
           f"{wall / BUDGET_S:.2f})")  # fmt: skip
-    share = med["coarse+agents"]["planning"] / med["coarse+agents"]["iteration"]
+    share = med["coarse+paths"]["planning"] / med["coarse+paths"]["iteration"]
     print(
         f"coordinator planning share of that iteration: {share:.0%} (the rest: the map "
-        "broadcast and fusion, the agents' planning, driving and sensing, the bus)"
+        "broadcast and fusion, the agents' path checks, driving and sensing, the bus)"
     )
 
 

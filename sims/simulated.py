@@ -2,7 +2,8 @@
 
 A simulated explorer is an :class:`agents.explorer.ExplorerAgent` whose vehicle backend and
 range sensor are the simulator's (kinematic motion on the ground truth, a ray-cast laser)
-and whose path planner is the grid planner for the vehicle's radius.
+and whose path planner, for the paths the coordinator did not plan or this agent finds
+blocked, is the coarse planner for the vehicle's radius (the coordinator's default).
 """
 
 from __future__ import annotations
@@ -12,8 +13,8 @@ from dataclasses import dataclass
 
 from agents.base import AgentConfig
 from agents.explorer import ExplorerAgent
+from gridmap.coarse_planner import CoarsePathPlanner
 from gridmap.occupancy import OccupancyMap
-from gridmap.planning import GridPathPlanner
 from protocol.port import BusPort
 from sims.errors import SimError
 from sims.laser import LaserConfig
@@ -69,5 +70,5 @@ def simulated_explorer(
         config,
         vehicle=vehicle,
         sensor=SimLaser(truth, laser),
-        planner=GridPathPlanner(spec.robot_radius_m),
+        planner=CoarsePathPlanner(spec.robot_radius_m),
     )

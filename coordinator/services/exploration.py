@@ -46,6 +46,7 @@ from coordinator.services.config import CoordinatorConfig
 from coordinator.services.map_upkeep import MapUpkeep
 from coordinator.services.run_result import IterationInfo, RunResult
 from gridmap.errors import GridMapError
+from gridmap.paths import cell_path_polyline
 from gridmap.replica import MapReplica, MapWriter
 from protocol import codec, keys
 from protocol.errors import ProtocolError
@@ -341,10 +342,19 @@ class ExplorationCoordinator:
                 expires_s=self.config.report_timeout_s,
                 map_seq=self._sent.seq,
                 frontier_id=-1 if goal is None else goal.frontier_id,
+                path_xy=self._path_xy(plan, record.agent_id),
             )
             self._orders[record.agent_id] = (assignment, self.clock())
             key = keys.agent_key(self.config.fleet, record.agent_id, "assign")
             self.bus.put(key, codec.encode(assignment), "control")
+
+    def _path_xy(self, plan: IterationPlan, agent_id: str) -> npt.NDArray[np.float32]:
+        """The planned path as a polyline for the agent to drive (issue 9: the agent does
+        not re-plan what the coordinator planned); empty when there is no goal or path."""
+        cells = plan.path_for(agent_id)
+        if cells is None or len(cells) < 2:
+            return np.zeros((0, 2), dtype=np.float32)
+        return cell_path_polyline(cells, self.geometry)
 
     def _finish(self) -> None:
         """Say "done" until every agent has left (agents exit on it), for a short while.

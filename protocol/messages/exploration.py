@@ -22,12 +22,14 @@ Outcome = Literal["reached", "horizon", "unreachable", "idle", "failed"]
 OUTCOMES: Final = ("reached", "horizon", "unreachable", "idle", "failed")
 
 
-@dataclass(frozen=True, slots=True, kw_only=True)
+@dataclass(frozen=True, slots=True, kw_only=True, eq=False)
 class Assignment:
     """The coordinator's order to one agent for one iteration.
 
     ``has_goal`` false means "hold position"; ``map_seq`` is the sequence number of the
     coordinator's map broadcast the plan was made on, so the agent plans on the same map.
+    ``path_xy`` is the (n, 2) polyline the coordinator planned to the goal (the vertices of
+    its fine-cell path, from the robot's start cell); empty: the agent plans its own path.
     """
 
     iteration: int
@@ -40,6 +42,11 @@ class Assignment:
     map_seq: int = -1
     frontier_id: int = -1
     role: str = "explore"
+    path_xy: npt.NDArray[np.float32] = field(
+        default_factory=lambda: np.zeros((0, 2), dtype=np.float32)
+    )
+
+    ARRAY_DTYPES: ClassVar[dict[str, str]] = {"path_xy": "<f4"}
 
     def __post_init__(self) -> None:
         check_id(self.agent_id)
@@ -52,6 +59,33 @@ class Assignment:
             raise FieldError("map_seq and frontier_id must be >= -1 (-1: none)")
         if not self.role:
             raise FieldError("role must be a non-empty name such as 'explore'")
+        path = travelled_path("path_xy", self.path_xy)
+        if path.shape[0] and not self.has_goal:
+            raise FieldError("path_xy must be empty when there is no goal (hold position)")
+        if path.shape[0] == 1:
+            raise FieldError("path_xy needs at least two points (or none)")
+        object.__setattr__(self, "path_xy", path)
+
+    def __eq__(self, other: object) -> bool:
+        if not isinstance(other, Assignment):
+            return NotImplemented
+        return same_fields(self, other, _ASSIGNMENT_SCALARS, ("path_xy",))
+
+    __hash__ = None  # type: ignore[assignment]  # holds arrays: not hashable
+
+
+_ASSIGNMENT_SCALARS: Final = (
+    "iteration",
+    "agent_id",
+    "has_goal",
+    "goal_x_m",
+    "goal_y_m",
+    "goal_z_m",
+    "expires_s",
+    "map_seq",
+    "frontier_id",
+    "role",
+)
 
 
 @dataclass(frozen=True, slots=True, kw_only=True, eq=False)

@@ -372,3 +372,74 @@ def test_the_agent_announces_ready_again_after_its_work() -> None:
     _agent_with(port, status_period_s=0.01).run()
     assert [s.state for s in statuses][-2:] == ["ready", "done"]
     assert statuses[-2].last_iteration == 0
+
+
+class _Recording(_Still):
+    """A still vehicle that remembers the polylines it was asked to drive."""
+
+    def __init__(self) -> None:
+        super().__init__()
+        self.driven: list[list[tuple[float, float]]] = []
+
+    def move_along(
+        self, path_xy: Sequence[tuple[float, float]], *, max_distance_m: float
+    ) -> list[VehiclePose]:
+        self.driven.append([(float(x), float(y)) for x, y in path_xy])
+        return super().move_along(path_xy, max_distance_m=max_distance_m)
+
+
+def _path_order(map_seq: int, path: list[tuple[float, float]]) -> Assignment:
+    return Assignment(
+        iteration=0,
+        agent_id="u1",
+        has_goal=True,
+        goal_x_m=path[-1][0],
+        goal_y_m=path[-1][1],
+        map_seq=map_seq,
+        path_xy=np.array(path, dtype=np.float32),
+    )
+
+
+def test_a_planned_path_is_driven_at_once_without_waiting_for_the_map() -> None:
+    """An order carrying the coordinator's path, clear on the agent's map, is executed on the
+    next tick although the broadcast it was planned on has not arrived: no re-planning and
+    no wait for the echo of the agent's own cells (issue 9)."""
+    port = FakePort()
+    vehicle = _Recording()
+    config = AgentConfig(agent_id="u1", fleet="f", query_timeout_s=0.05)
+    agent = ExplorerAgent(
+        port, config, vehicle=vehicle, sensor=_Blind(), planner=GridPathPlanner(0.0)
+    )
+    agent._wire()
+    path = [(1.25, 0.75), (1.25, 2.25), (2.25, 2.25)]
+    port.deliver("tandem/f/agent/u1/assign", codec.encode(_path_order(5, path)))
+    agent.loop.drain()
+    agent._tick()
+    assert vehicle.driven == [[(0.75, 0.75), *path]]
+    assert [r.outcome for r in port.sent("/report", Report)] == ["reached"]
+
+
+def test_a_blocked_planned_path_waits_for_the_map_and_is_re_planned() -> None:
+    """When the agent's own map has a wall on the coordinator's path, the agent waits for
+    the plan's broadcast as before and drives its own plan around the wall."""
+    port = FakePort()
+    vehicle = _Recording()
+    config = AgentConfig(agent_id="u1", fleet="f", query_timeout_s=0.05, map_wait_s=60.0)
+    agent = ExplorerAgent(
+        port, config, vehicle=vehicle, sensor=_Blind(), planner=GridPathPlanner(0.0)
+    )
+    agent._wire()
+    agent._sense([vehicle.pose()])  # the blind sensor: every cell free
+    wall = GEOMETRY.flat_index(2, 1)
+    agent._own[wall] = 100  # this agent saw an obstacle on the planned straight line
+    path = [(0.75, 0.75), (2.75, 0.75)]
+    port.deliver("tandem/f/agent/u1/assign", codec.encode(_path_order(0, path)))
+    agent.loop.drain()
+    agent._tick()
+    assert vehicle.driven == [] and port.sent("/report", Report) == []
+    port.deliver(COORD_MAP, codec.encode(_coord_delta(snapshot=True, seq=0)))
+    agent.loop.drain()
+    agent._tick()
+    (driven,) = vehicle.driven
+    assert driven[-1] == (2.75, 0.75) and len(driven) > 2  # around the wall, not through it
+    assert all(GEOMETRY.world_to_cell(*p) != (2, 1) for p in driven)

@@ -15,6 +15,10 @@ import pytest
 from tests.cli.test_commands import _env
 from tests.sims.small_world import write_two_rooms
 
+#: A run of many short iterations (short drives, a short laser), so it is still running when
+#: the signal comes however fast the machine is (nav2_depot with 1 UGV takes about 2.5 s).
+_SLOW = ("--horizon-m", "0.3", "--laser-range-m", "2")
+
 
 def test_sigint_ends_explore_with_a_partial_summary(tmp_path: Path) -> None:
     """SIGINT during an in-process run: exit 130, summary.json says stopped: signal."""
@@ -22,7 +26,7 @@ def test_sigint_ends_explore_with_a_partial_summary(tmp_path: Path) -> None:
     proc = subprocess.Popen(
         [
             *(sys.executable, "-m", "cli.sim", "explore", "--world", "nav2_depot", "--ugv", "1"),
-            *("--max-iterations", "100000", "--out", str(out), "--no-progress"),
+            *("--max-iterations", "100000", "--out", str(out), "--no-progress", *_SLOW),
         ],
         env=_env(),
         stdout=subprocess.PIPE,
@@ -56,6 +60,7 @@ def test_sigterm_to_a_process_fleet_ends_every_process(tmp_path: Path, delay_s: 
         [
             *(sys.executable, "-m", "cli.sim", "explore", "--world", "nav2_depot", "--ugv", "2"),
             *("--processes", "--max-iterations", "100000", "--out", str(out), "--no-progress"),
+            *_SLOW,
         ],
         env={**_env(), "TMPDIR": str(scratch)},
         stdout=subprocess.PIPE,

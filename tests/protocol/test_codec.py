@@ -78,6 +78,13 @@ def test_other_messages_round_trip() -> None:
     messages: list[Message] = [
         AgentStatus(agent_id="a", kind="mav", state="ready", epoch=1, stamp_s=0.5, x_m=1, y_m=2),
         Assignment(iteration=4, agent_id="a", has_goal=True, goal_x_m=1.5, map_seq=3),
+        Assignment(
+            iteration=4,
+            agent_id="a",
+            has_goal=True,
+            goal_x_m=1.5,
+            path_xy=np.array([[0.0, 0.0], [1.5, 0.0]], dtype=np.float32),
+        ),
         Report(
             iteration=4,
             agent_id="a",
@@ -280,6 +287,33 @@ def test_oversized_payload() -> None:
     """A payload above the byte limit is refused before parsing."""
     with pytest.raises(OversizedError):
         codec.decode(b"\x00" * (codec.MAX_PAYLOAD_BYTES + 1))
+
+
+@pytest.mark.parametrize(
+    ("fields", "match"),
+    [
+        ({"path_xy": np.array([[0.0, math.nan], [1, 1]], dtype=np.float32)}, "finite"),
+        ({"path_xy": np.array([[0.0, 0.0]], dtype=np.float32)}, "at least two points"),
+        ({"path_xy": np.zeros((2, 2), dtype=np.float32), "has_goal": False}, "no goal"),
+        ({"path_xy": np.zeros((2, 2), dtype=np.float64)}, "float32"),
+    ],
+)
+def test_assignment_with_a_bad_path(fields: dict[str, object], match: str) -> None:
+    """A planned path must be finite float32 points, two or more, and only with a goal."""
+    with pytest.raises(FieldError, match=match):
+        Assignment(iteration=0, agent_id="a", **{"has_goal": True, **fields})  # type: ignore[arg-type]
+
+
+def test_assignment_path_from_the_wire_is_checked() -> None:
+    """A path of NaN bytes on the wire is refused at decoding, with the field named."""
+    good = Assignment(
+        iteration=0, agent_id="a", has_goal=True, path_xy=np.zeros((2, 2), dtype=np.float32)
+    )
+    payload = codec.encode(good).replace(
+        np.zeros(4, dtype="<f4").tobytes(), np.full(4, np.nan, dtype="<f4").tobytes()
+    )
+    with pytest.raises(FieldError, match="path_xy"):
+        codec.decode(payload, Assignment)
 
 
 def test_report_with_nan_path() -> None:

@@ -1,0 +1,131 @@
+"""Paths between planner and vehicle: cell paths as polylines, and whether a map blocks one.
+
+The coordinator plans every robot's path on the fused map (the distance field it already
+computed for costs) and sends it with the assignment as a polyline; the agent drives it
+unless its own map says the path is blocked (issue 9). :func:`cell_path_polyline` turns a
+planner's fine-cell path into the few vertices that describe it exactly (interior cells of a
+straight run are dropped, so the polyline passes through the same cell centres), and
+:func:`path_blocked` is the agent's check.
+"""
+
+from __future__ import annotations
+
+import itertools
+import math
+from collections.abc import Sequence
+
+import numpy as np
+import numpy.typing as npt
+
+from gridmap.errors import PlanningError
+from protocol.grid import OCCUPIED, GridGeometry
+
+__all__ = ["cell_path_polyline", "path_blocked"]
+
+
+def cell_path_polyline(
+    cells: Sequence[tuple[int, int]], geometry: GridGeometry
+) -> npt.NDArray[np.float32]:
+    """The (n, 2) float32 world polyline through the centres of ``cells``, vertices only.
+
+    A vertex is kept where the step between consecutive cells changes; the first and last
+    cells are always kept. Consecutive repeats of a cell are dropped.
+
+    Raises:
+        PlanningError: two consecutive cells are not 8-neighbours.
+    """
+    if not cells:
+        return np.zeros((0, 2), dtype=np.float32)
+    arr = np.asarray(cells, dtype=np.int64).reshape(-1, 2)
+    keep_distinct = np.ones(len(arr), dtype=bool)
+    keep_distinct[1:] = np.any(arr[1:] != arr[:-1], axis=1)
+    arr = arr[keep_distinct]
+    steps = np.diff(arr, axis=0)
+    if steps.size and int(np.abs(steps).max()) > 1:
+        raise PlanningError("a cell path must move between 8-neighbouring cells")
+    keep = np.ones(len(arr), dtype=bool)
+    if len(arr) > 2:
+        # Cell i (interior) is a vertex when the step into it differs from the step out.
+        keep[1:-1] = np.any(steps[1:] != steps[:-1], axis=1)
+    vertices = arr[keep]
+    res = geometry.resolution_m
+    xy = np.empty((len(vertices), 2), dtype=np.float64)
+    xy[:, 0] = geometry.origin_x_m + (vertices[:, 0] + 0.5) * res
+    xy[:, 1] = geometry.origin_y_m + (vertices[:, 1] + 0.5) * res
+    return xy.astype(np.float32)
+
+
+def path_blocked(
+    cells: npt.NDArray[np.int8],
+    geometry: GridGeometry,
+    path_xy: npt.NDArray[np.floating] | Sequence[tuple[float, float]],
+    radius_m: float,
+) -> bool:
+    """Whether ``cells`` forbids driving the polyline ``path_xy`` with a robot of ``radius_m``.
+
+    The first point is where the robot stands and the second where the planned path starts
+    (the planner's start cell, the nearest cell clear of obstacles): the first segment must
+    only not cross an occupied cell, since a robot may stand closer than its radius to a
+    wall. From the second point on, every cell the polyline passes (sampled at half a cell)
+    must have no occupied cell centre within ``radius_m`` of its centre — the planner's own
+    rule (:func:`gridmap.planning.traversable`), restricted to occupied cells: an unknown cell
+    on the path is not a block (the planner saw it free on a map that knew more). A polyline
+    leaving the grid is blocked.
+
+    Raises:
+        PlanningError: cells do not match the geometry, the radius is negative or NaN, or
+            the polyline is not (n, 2) with finite coordinates.
+    """
+    grid = np.asarray(cells)
+    if grid.shape != (geometry.height, geometry.width):
+        raise PlanningError(
+            f"cells shape {grid.shape} does not match geometry {(geometry.height, geometry.width)}"
+        )
+    if not (math.isfinite(radius_m) and radius_m >= 0):
+        raise PlanningError(f"radius_m must be a finite number >= 0, got {radius_m}")
+    pts = np.asarray(path_xy, dtype=np.float64)
+    if pts.ndim != 2 or pts.shape[1] != 2 or not bool(np.isfinite(pts).all()):
+        raise PlanningError("path_xy must be an (n, 2) array of finite coordinates")
+    if len(pts) < 2:
+        return False
+    occupied = grid == OCCUPIED
+    first = _cells_along(pts[:2], geometry)
+    rest = _cells_along(pts[1:], geometry)
+    if first is None or rest is None:
+        return True
+    if bool(occupied[first[:, 1], first[:, 0]].any()):
+        return True
+    reach = math.floor(radius_m / geometry.resolution_m)
+    offsets = [
+        (dx, dy)
+        for dy in range(-reach, reach + 1)
+        for dx in range(-reach, reach + 1)
+        if (dx * dx + dy * dy) * geometry.resolution_m**2 <= radius_m**2
+    ]
+    for dx, dy in offsets:
+        ix = rest[:, 0] + dx
+        iy = rest[:, 1] + dy
+        on = (ix >= 0) & (ix < geometry.width) & (iy >= 0) & (iy < geometry.height)
+        if bool(occupied[iy[on], ix[on]].any()):
+            return True
+    return False
+
+
+def _cells_along(
+    pts: npt.NDArray[np.float64], geometry: GridGeometry
+) -> npt.NDArray[np.int64] | None:
+    """The distinct cells a polyline passes, sampled at half a cell; None if it leaves the grid."""
+    res = geometry.resolution_m
+    samples = [pts[:1]]
+    for a, b in itertools.pairwise(pts):
+        length = float(np.hypot(*(b - a)))
+        n = max(1, math.ceil(length / (0.5 * res)))
+        t = np.arange(1, n + 1, dtype=np.float64)[:, None] / n
+        samples.append(a + t * (b - a))
+    xy = np.concatenate(samples)
+    ix = np.floor((xy[:, 0] - geometry.origin_x_m) / res).astype(np.int64)
+    iy = np.floor((xy[:, 1] - geometry.origin_y_m) / res).astype(np.int64)
+    if bool(((ix < 0) | (ix >= geometry.width) | (iy < 0) | (iy >= geometry.height)).any()):
+        return None
+    found: npt.NDArray[np.int64] = np.unique(np.stack([ix, iy], axis=1), axis=0)
+    return found
