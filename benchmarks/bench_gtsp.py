@@ -45,7 +45,7 @@ from coordinator.watchman import (
     reduce_to_gtsp,
 )
 from coordinator.watchman.gtsplib import tsplib_distances
-from coordinator.watchman.pyvrp_solver import PyVrpSolver
+from coordinator.watchman.pyvrp_solver import HeuristicSolver, PyVrpSolver
 
 GTSP = Path(__file__).resolve().parents[1] / "tests" / "data" / "gtsp"
 Candidate = Callable[[GtspInstance, float, int], GtspSolution]
@@ -135,8 +135,9 @@ def synthetic(limit_s: float, seeds: int) -> None:
 
 
 def watchman(limit_s: float, seeds: int) -> None:
-    """Thesis-sized watchman GTSPs: PyVRP against OR-Tools, ratio to the better one."""
-    print(f"\nWatchman |V|=63 |X|=15, {limit_s:.0f} s each: length (ratio to the better)")
+    """Thesis-sized watchman GTSPs: PyVRP, OR-Tools and the registry's heuristic (PyVRP for
+    a quarter of the time, then OR-Tools), ratio to the best of the three."""
+    print(f"\nWatchman |V|=63 |X|=15, {limit_s:.0f} s each: length (ratio to the best)")
     cases = [(1, DepotMode.SAME), (3, DepotMode.INTERCHANGEABLE), (3, DepotMode.OWN)]
     worse = 0
     for seed in range(seeds):
@@ -145,14 +146,15 @@ def watchman(limit_s: float, seeds: int) -> None:
             inst = reduce_to_gtsp(problem, m, mode).instance
             p = _pyvrp(inst, limit_s, seed)
             o = _ortools(inst, limit_s, seed)
-            ref = min(p.cost, o.cost)
-            worse += p.cost > o.cost + 1e-9
+            h = HeuristicSolver(time_limit_s=limit_s, seed=seed, bound_fraction=0.0).solve(inst)
+            ref = min(p.cost, o.cost, h.cost)
+            worse += h.cost > o.cost + 1e-9
             print(
-                f"  seed {seed} m={m} {mode.value:15s} pyvrp {p.cost:9.3f} x{p.cost / ref:.4f} "
-                f"(best at {p.time_to_best_s or 0.0:.2f} s) | ortools {o.cost:9.3f} "
-                f"x{o.cost / ref:.4f}"
+                f"  seed {seed} m={m} {mode.value:15s} pyvrp {p.cost:8.3f} x{p.cost / ref:.4f} "
+                f"(best at {p.time_to_best_s or 0.0:.2f} s) | ortools {o.cost:8.3f} "
+                f"x{o.cost / ref:.4f} | heuristic {h.cost:8.3f} x{h.cost / ref:.4f} ({h.solver})"
             )
-    print(f"  pyvrp longer than ortools on {worse} instance(s)")
+    print(f"  heuristic longer than ortools on {worse} instance(s)")
 
 
 def proofs(limit_s: float) -> None:
