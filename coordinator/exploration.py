@@ -126,6 +126,9 @@ class IterationPlan:
     planning_cell_m: float = 0.0
     timings_s: dict[str, float] = field(default_factory=dict)
     route: Callable[[int, tuple[int, int]], CellPath] | None = field(default=None, repr=False)
+    #: Goal indices that are no frontier (a UGV's place to watch a MAV from): they do not
+    #: keep a run going.
+    watch_goals: frozenset[int] = frozenset()
 
     def goal_for(self, agent_id: str) -> Goal | None:
         """The goal assigned to ``agent_id``, if any."""
@@ -145,8 +148,12 @@ class IterationPlan:
 
     @property
     def any_reachable(self) -> bool:
-        """Whether some robot can reach some goal."""
-        return bool(np.isfinite(self.problem.costs_m).any())
+        """Whether some robot can reach some frontier's goal (of either layer)."""
+        costs = self.problem.costs_m
+        if self.watch_goals:
+            keep = [j for j in range(costs.shape[1]) if j not in self.watch_goals]
+            costs = costs[:, keep]
+        return bool(np.isfinite(costs).any())
 
 
 class IterationPlanner(Protocol):
@@ -166,8 +173,13 @@ class IterationPlanner(Protocol):
         *,
         allocator: Allocator,
         blacklist_xy: Sequence[tuple[float, float]] = (),
+        extra_goals: Sequence[Goal] = (),
     ) -> IterationPlan:
-        """Frontiers, goals, the robots x goals cost matrix and the allocation."""
+        """Frontiers, goals, the robots x goals cost matrix and the allocation.
+
+        ``extra_goals`` are costed after the frontiers' goals (the team planner's places
+        from which a UGV watches a MAV, Eq. 7 of Dewan et al. 2013).
+        """
         ...
 
 
@@ -236,6 +248,7 @@ class ExactIterationPlanner:
         *,
         allocator: Allocator,
         blacklist_xy: Sequence[tuple[float, float]] = (),
+        extra_goals: Sequence[Goal] = (),
     ) -> IterationPlan:
         """Frontiers, goals, the robots x goals cost matrix and the allocation for one map."""
         geometry, config = self.geometry, self.config
@@ -252,6 +265,7 @@ class ExactIterationPlanner:
         )
         t2 = time.perf_counter()
         goals = _goals(frontiers, geometry, blacklist_xy, config.blacklist_radius_m)
+        goals.extend(extra_goals)
         costs = np.full((len(robots), len(goals)), np.inf)
         planner: GridPlanner | None = None
         starts: list[tuple[int, int] | None] = []
@@ -315,6 +329,7 @@ class CoarseIterationPlanner:
         *,
         allocator: Allocator,
         blacklist_xy: Sequence[tuple[float, float]] = (),
+        extra_goals: Sequence[Goal] = (),
     ) -> IterationPlan:
         """Frontiers, goals, the robots x goals cost matrix and the allocation for one map."""
         geometry, config, grids = self.geometry, self.config, self.grids
@@ -328,6 +343,7 @@ class CoarseIterationPlanner:
         frontiers = self._frontiers
         t2 = time.perf_counter()
         goals = _goals(frontiers, geometry, blacklist_xy, config.blacklist_radius_m)
+        goals.extend(extra_goals)
         starts = [grids.start_cell(r.x_m, r.y_m) for r in robots] if goals else []
         fields = grids.distances(starts) if goals else None
         costs = (

@@ -27,6 +27,7 @@ from typing import Final
 import numpy as np
 import numpy.typing as npt
 
+from gridmap.layered import LayeredReplica
 from gridmap.replica import MAX_HELD_CELLS, MAX_HELD_DELTAS, MapReplica
 from protocol import codec
 from protocol.loop import Presence
@@ -102,7 +103,7 @@ class Admission:
         status_key: str,
         world_id: str,
         presence: Presence,
-        fusion: MapReplica,
+        fusion: MapReplica | LayeredReplica,
         send: Callable[[str, bytes], None],
         on_record: Callable[[str], object] | None = None,
     ) -> None:

@@ -8,6 +8,7 @@ from pathlib import Path
 
 from coordinator.errors import CoordinatorError
 from coordinator.exploration import ExplorationConfig
+from coordinator.team_planning import TeamConfig
 from protocol import keys
 from protocol.config import load_config
 from protocol.messages import is_world_id
@@ -31,6 +32,7 @@ class CoordinatorConfig:
     report_timeout_s: float = 30.0
     map_wait_s: float = 2.0
     exploration: ExplorationConfig = field(default_factory=ExplorationConfig)
+    team: TeamConfig = field(default_factory=TeamConfig)
     epoch: int = 0
     world_id: str = ""
     partition_timeout_s: float = 30.0

@@ -38,16 +38,16 @@ from coordinator.errors import CoordinatorError
 from coordinator.exploration import (
     IterationPlan,
     RobotState,
-    make_planner,
-    plan_iteration,
 )
 from coordinator.services.admission import Admission, AgentRecord
 from coordinator.services.config import CoordinatorConfig
 from coordinator.services.map_upkeep import MapUpkeep
 from coordinator.services.run_result import IterationInfo, RunResult
+from coordinator.services.team import MavTeam
+from coordinator.team_planning import TeamPlanner
 from gridmap.errors import GridMapError
-from gridmap.paths import cell_path_polyline
-from gridmap.replica import MapReplica, MapWriter
+from gridmap.layered import LayeredReplica
+from gridmap.replica import MapWriter
 from protocol import codec, keys
 from protocol.errors import ProtocolError
 from protocol.grid import FREE, UNKNOWN, GridGeometry
@@ -94,8 +94,11 @@ class ExplorationCoordinator:
         self.config = config
         self.geometry = geometry
         self.allocator = allocator
-        #: Keeps its planning grids from one iteration to the next (config.exploration.planner).
-        self.planner = make_planner(geometry, config.exploration)
+        #: Keeps its planning grids from one iteration to the next (config.exploration.planner
+        #: for the floor, an air planner for MAVs).
+        self.planner = TeamPlanner(geometry, config.exploration, config.team)
+        #: The MAVs' states and UGVs (Dewan et al. 2013 §III-C.2).
+        self.team = MavTeam()
         self.progress = progress
         self.loop = OwnerLoop(
             bus,
@@ -105,8 +108,10 @@ class ExplorationCoordinator:
         )
         self.clock = clock
         #: Every agent's map, fused; ``_sent`` is the map as broadcast, which plans are made on.
-        self.fusion = MapReplica(geometry)
+        self.fusion = LayeredReplica(geometry, ("floor", "elevated"))
         self._sent = MapWriter(keys.COORD_ID, config.epoch, geometry)
+        #: The elevated layer as broadcast (MAVs' depth and sonar, Dewan et al. 2013 §III-B).
+        self._sent_elevated = MapWriter(keys.COORD_ID, config.epoch, geometry, layer="elevated")
         self.admission = Admission(
             status_key=keys.coord_key(config.fleet, "status"),
             world_id=config.world_id,
@@ -129,7 +134,13 @@ class ExplorationCoordinator:
         self._iteration = 0
         self._state: RunState = "waiting"
         self._blacklist: list[tuple[float, float]] = []
+        self._mav_blacklist: list[tuple[float, float]] = []
+        #: Each agent's frontier goal this iteration, and its layer (for the blacklists).
         self._assigned_goal: dict[str, tuple[float, float]] = {}
+        self._goal_layer: dict[str, str] = {}
+        #: The allocator's own times per iteration (model build and solve, for the IP).
+        self.build_times_s: list[float] = []
+        self.solve_times_s: list[float] = []
         #: This iteration's orders, with when each was last sent (re-sent while unanswered).
         self._orders: dict[str, tuple[Assignment, float]] = {}
         self._finishing = False
@@ -139,6 +150,7 @@ class ExplorationCoordinator:
         self._newly_free: list[npt.NDArray[np.uint32]] = []
         fleet = config.fleet
         self._k_map = keys.coord_key(fleet, "map")
+        self._k_elevated = keys.coord_key(fleet, "elevated")
         self._k_status = keys.coord_key(fleet, "status")
 
     # -- wiring ---------------------------------------------------------------------------
@@ -152,8 +164,10 @@ class ExplorationCoordinator:
             keys.alive_pattern(fleet, "agent"), on_join=self._record, on_drop=self._dropped
         )
         self.loop.serve(keys.coord_key(fleet, "map/snapshot"), self._answer_snapshot)
+        self.loop.serve(keys.coord_key(fleet, "elevated/snapshot"), self._answer_elevated)
         self.loop.serve(self._k_status, self._answer_status)
         self.bus.publisher(self._k_map, "map")
+        self.bus.publisher(self._k_elevated, "map")
         self.bus.publisher(self._k_status, "control")
         self.bus.declare_token(keys.alive_key(fleet, "coordinator", keys.COORD_ID, self.bus.zid))
 
@@ -231,12 +245,19 @@ class ExplorationCoordinator:
             if goal is not None:
                 # A goal reached or found unreachable that is still a frontier next time
                 # cannot be resolved by going there again (explore_lite blacklists it too).
-                self._blacklist.append(goal)
+                if self._goal_layer.get(report.agent_id) == "elevated":
+                    self._mav_blacklist.append(goal)
+                else:
+                    self._blacklist.append(goal)
 
     def _answer_snapshot(self, request: PendingQuery) -> bytes | None:
         # The map as last broadcast, so that an agent that resyncs plans on exactly the map
         # the coordinator planned on; nothing before the first broadcast (which is one).
         snap = self._sent.snapshot()
+        return None if snap is None else codec.encode(snap)
+
+    def _answer_elevated(self, request: PendingQuery) -> bytes | None:
+        snap = self._sent_elevated.snapshot()
         return None if snap is None else codec.encode(snap)
 
     def _answer_status(self, request: PendingQuery) -> bytes | None:
@@ -309,6 +330,11 @@ class ExplorationCoordinator:
     def _broadcast_map(self, *, log_free: bool = True) -> None:
         delta = self._sent.delta(self.fusion.cells)
         self.bus.put(self._k_map, codec.encode(delta), "map")
+        elevated = self.fusion.layer("elevated").cells
+        if self._sent_elevated.seq >= 0 or bool((elevated != UNKNOWN).any()):
+            # Only fleets with MAVs have an elevated layer to share; UGV-only runs send none.
+            up = self._sent_elevated.delta(elevated)
+            self.bus.put(self._k_elevated, codec.encode(up), "map")
         if log_free:
             # A cell only rises in UNKNOWN < FREE < OCCUPIED: FREE in a delta was UNKNOWN.
             self._newly_free.append(delta.indices[delta.values == FREE])
@@ -325,36 +351,36 @@ class ExplorationCoordinator:
         self._state = state
         self.bus.put(self._k_status, codec.encode(self._status(state)), "control")
 
-    def _assign(self, plan: IterationPlan, robots: list[AgentRecord]) -> None:
+    def _assign(
+        self, plan: IterationPlan, robots: list[AgentRecord], states: list[RobotState]
+    ) -> None:
         self._orders = {}
+        cell_of = {r.agent_id: self.planner.cell_of(r) for r in states if r.kind != "mav"}
+        orders = self.team.orders(plan, states, self.geometry, cell_of)
         for record in robots:
-            goal = plan.goal_for(record.agent_id)
-            if goal is None:
+            order = orders[record.agent_id]
+            if order.layer is None:
                 self._assigned_goal.pop(record.agent_id, None)
+                self._goal_layer.pop(record.agent_id, None)
             else:
-                self._assigned_goal[record.agent_id] = goal.xy_m
+                self._assigned_goal[record.agent_id] = order.goal_xy
+                self._goal_layer[record.agent_id] = order.layer
             assignment = Assignment(
                 iteration=self._iteration,
                 agent_id=record.agent_id,
-                has_goal=goal is not None,
-                goal_x_m=0.0 if goal is None else goal.xy_m[0],
-                goal_y_m=0.0 if goal is None else goal.xy_m[1],
+                has_goal=order.has_goal,
+                goal_x_m=order.goal_xy[0],
+                goal_y_m=order.goal_xy[1],
                 expires_s=self.config.report_timeout_s,
                 map_seq=self._sent.seq,
-                frontier_id=-1 if goal is None else goal.frontier_id,
-                path_xy=self._path_xy(plan, record.agent_id),
+                frontier_id=order.frontier_id,
+                role=order.role,
+                path_xy=order.path_xy if order.has_goal else np.zeros((0, 2), dtype=np.float32),
             )
             self._orders[record.agent_id] = (assignment, self.clock())
             key = keys.agent_key(self.config.fleet, record.agent_id, "assign")
             self.bus.put(key, codec.encode(assignment), "control")
-
-    def _path_xy(self, plan: IterationPlan, agent_id: str) -> npt.NDArray[np.float32]:
-        """The planned path as a polyline for the agent to drive (issue 9: the agent does
-        not re-plan what the coordinator planned); empty when there is no goal or path."""
-        cells = plan.path_for(agent_id)
-        if cells is None or len(cells) < 2:
-            return np.zeros((0, 2), dtype=np.float32)
-        return cell_path_polyline(cells, self.geometry)
+        self.team.advance(plan)
 
     def _finish(self) -> None:
         """Say "done" until every agent has left (agents exit on it), for a short while.
@@ -403,23 +429,25 @@ class ExplorationCoordinator:
                 RobotState(agent_id=r.agent_id, kind=r.kind, x_m=r.x_m, y_m=r.y_m) for r in robots
             ]
             t_alloc = self.clock()
-            plan = plan_iteration(
+            plan = self.planner.plan(
                 cells,
-                self.geometry,
+                self._sent_elevated.cells,
                 states,
                 allocator=self.allocator,
-                config=self.config.exploration,
+                mavs=self.team.pair(states),
                 blacklist_xy=self._blacklist,
-                planner=self.planner,
+                mav_blacklist_xy=self._mav_blacklist,
             )
             allocation_times.append(self.clock() - t_alloc)
+            self.build_times_s.append(plan.allocation.build_time_s)
+            self.solve_times_s.append(plan.allocation.solve_time_s)
             if not plan.any_reachable:
                 completed = True
                 break
             self._reports = {}
             self._drive_s = 0.0
             self._publish_status("running")
-            self._assign(plan, robots)
+            self._assign(plan, robots, states)
             waiting = {r.agent_id for r in robots}
             self.loop.pump(functools.partial(self._reported, waiting), self.config.report_timeout_s)
             self._orders = {}
@@ -455,6 +483,7 @@ class ExplorationCoordinator:
             iterations=self._iteration,
             agents=dict(sorted((a, r) for a, r in self.agents.items() if r.epoch >= 0)),
             cells=self.fusion.cells.copy(),
+            elevated_cells=self.fusion.layer("elevated").cells.copy(),
             geometry=self.geometry,
             iteration_times_s=iteration_times,
             allocation_times_s=allocation_times,

@@ -13,6 +13,7 @@ import logging
 from collections.abc import Callable, Iterable
 
 from coordinator.services.admission import AgentRecord
+from gridmap.layered import LayeredReplica
 from gridmap.replica import MapReplica
 from protocol import codec, keys
 from protocol.errors import BusError, ProtocolError
@@ -43,7 +44,7 @@ class MapUpkeep:
         self,
         *,
         loop: OwnerLoop,
-        fusion: MapReplica,
+        fusion: MapReplica | LayeredReplica,
         fleet: str,
         wait_s: float,
         alive: Callable[[str], bool],

@@ -56,3 +56,6 @@ class RunResult:
     first_iteration: int = 0
     #: Cell size (m) the planner costed paths on (0: not recorded).
     planning_cell_m: float = 0.0
+    #: The fused elevated layer (-1 unknown, 0 no surface, 50 detected, 100 mapped), or None
+    #: in a result that did not record it.
+    elevated_cells: npt.NDArray[np.int8] | None = None

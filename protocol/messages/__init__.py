@@ -30,13 +30,14 @@ from protocol.messages.fleet import (
     is_world_id,
 )
 from protocol.messages.inspection import InspectionReport, Route
-from protocol.messages.mapping import LAYERS, MAX_DELTA_CELLS, Layer, MapDelta
+from protocol.messages.mapping import DETECTED, LAYERS, MAX_DELTA_CELLS, Layer, MapDelta
 from protocol.messages.tracking import MAX_TRACK_BYTES, MAX_TRACK_RECORDS, TrackRound
 from protocol.messages_tracking import TrackRecord
 
 __all__ = [
     "AGENT_KINDS",
     "AGENT_STATES",
+    "DETECTED",
     "LAYERS",
     "MAX_DELTA_CELLS",
     "MAX_PATH_POINTS",

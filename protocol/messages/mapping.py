@@ -15,6 +15,13 @@ from protocol.messages._checks import check_id, finite, member, same_fields
 Layer = Literal["floor", "elevated"]
 LAYERS: Final = ("floor", "elevated")
 
+#: The elevated layer's fourth value, between "seen: no surface" (0) and "surface mapped from
+#: above" (100): a MAV's sonar found an elevated surface there that no down-facing sensor has
+#: mapped yet (Dewan et al. 2013 §III-B: what passive MAV frontiers are made of). The order
+#: UNKNOWN < NO_SURFACE < DETECTED < SURFACE keeps the cell-wise ``max`` join: a detected cell
+#: becomes SURFACE once mapped; truthful sensors never call a detected cell NO_SURFACE.
+DETECTED: Final = 50
+
 #: Largest map delta accepted: a 4000 x 4000 grid, i.e. a 200 m square at 0.05 m.
 MAX_DELTA_CELLS: Final = 16_000_000
 
@@ -66,9 +73,12 @@ class MapDelta:
                 f"{self.geometry.height} grid"
             )
         ok = (val == CELL_VALUES[0]) | (val == CELL_VALUES[1]) | (val == CELL_VALUES[2])
+        if self.layer == "elevated":
+            ok |= val == DETECTED
         if not bool(ok.all()):
             bad = int(val[~ok][0])
-            raise FieldError(f"cell values must be -1, 0 or 100, got {bad}")
+            allowed = "-1, 0, 50 or 100" if self.layer == "elevated" else "-1, 0 or 100"
+            raise FieldError(f"{self.layer} cell values must be {allowed}, got {bad}")
 
     def __eq__(self, other: object) -> bool:
         if not isinstance(other, MapDelta):
