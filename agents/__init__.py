@@ -1,6 +1,7 @@
 """Vehicle agents: one vehicle, one process, one Zenoh session."""
 
 from agents.backend import (
+    ElevatedSensor,
     PathPlanner,
     RangeSensor,
     TargetCamera,
@@ -11,17 +12,21 @@ from agents.base import AgentConfig, AgentStats, VehicleAgent
 from agents.errors import AgentConfigError, AgentError
 from agents.explorer import ExplorerAgent
 from agents.inspector import InspectionAgent
+from agents.mav import MAV_ROLES, MavAgent, air_cells, elevated_cells
 from agents.tracking_peer import LocalDecider, PeerConfig, TrackingPeer
 from agents.tracking_worker import PeerWorker
 
 __all__ = [
+    "MAV_ROLES",
     "AgentConfig",
     "AgentConfigError",
     "AgentError",
     "AgentStats",
+    "ElevatedSensor",
     "ExplorerAgent",
     "InspectionAgent",
     "LocalDecider",
+    "MavAgent",
     "PathPlanner",
     "PeerConfig",
     "PeerWorker",
@@ -31,4 +36,6 @@ __all__ = [
     "VehicleAgent",
     "VehicleBackend",
     "VehiclePose",
+    "air_cells",
+    "elevated_cells",
 ]

@@ -1,4 +1,4 @@
-"""The Protocols an agent drives: a vehicle, a range sensor and a path planner.
+"""The Protocols an agent drives: a vehicle, its sensors and a path planner.
 
 Agents know no simulator and no planner implementation: a composition root (the
 ``tandem-agent`` command, the in-process fleet) passes objects that satisfy these.
@@ -13,6 +13,7 @@ from typing import Protocol
 import numpy as np
 import numpy.typing as npt
 
+from gridmap.elevated import ElevatedObservation
 from protocol.grid import GridGeometry
 
 
@@ -53,6 +54,21 @@ class RangeSensor(Protocol):
         self, x_m: float, y_m: float, yaw_rad: float
     ) -> tuple[npt.NDArray[np.int64], npt.NDArray[np.int8]]:
         """Observed cells as (sorted flat indices, FREE/OCCUPIED values)."""
+        ...
+
+
+class ElevatedSensor(Protocol):
+    """A MAV's sensors of the elevated layer: a down-facing depth sensor and a sonar.
+
+    Dewan et al. 2013 §III-B: the sonar detects elevated regions, the down-facing sensor
+    maps the surfaces below the MAV. One reading holds both: the depth footprint's cells
+    (``indices``/``states``) and the cells the sonar detected (``detected``).
+    """
+
+    geometry: GridGeometry
+
+    def observe(self, x_m: float, y_m: float, z_m: float, yaw_rad: float) -> ElevatedObservation:
+        """What the sensors see from ``(x_m, y_m)`` at ``z_m`` above the floor."""
         ...
 
 

@@ -13,6 +13,11 @@ known, e.g. right after a reconnect), and the copy of an order already executed 
 is ignored. When the coordinator goes, the order not yet started is dropped (hold
 position); the map and the odometry stay, so a coordinator that comes back, or a new one,
 rebuilds its map from this agent's snapshot and continues after its last iteration.
+
+A kind of explorer that maps another layer or flies (:class:`agents.mav.MavAgent`) changes
+the hooks: :attr:`ExplorerAgent.layer` (what its deltas are of), :meth:`_plan_map` (the grid
+its paths are checked and planned on), :meth:`_after_wait` (what it does once the plan's map
+is in), :meth:`_check_assignment` and :meth:`_executed`.
 """
 
 from __future__ import annotations
@@ -20,6 +25,8 @@ from __future__ import annotations
 import logging
 import math
 import time
+from collections.abc import Callable
+from typing import ClassVar
 
 import numpy as np
 import numpy.typing as npt
@@ -32,7 +39,7 @@ from protocol import codec, keys
 from protocol.errors import BusError, ProtocolError
 from protocol.grid import UNKNOWN
 from protocol.loop import Clock
-from protocol.messages import Assignment, MapDelta, Outcome, Pose, Report
+from protocol.messages import Assignment, Layer, MapDelta, Outcome, Pose, Report
 from protocol.port import BusPort, PendingQuery
 
 log = logging.getLogger(__name__)
@@ -40,6 +47,9 @@ log = logging.getLogger(__name__)
 
 class ExplorerAgent(VehicleAgent):
     """A vehicle that maps the floor with a range sensor and follows assignments."""
+
+    #: The map layer this agent's deltas are of (one stream per agent process).
+    layer: ClassVar[Layer] = "floor"
 
     def __init__(
         self,
@@ -57,7 +67,7 @@ class ExplorerAgent(VehicleAgent):
         self.geometry = sensor.geometry
         #: What this agent observed; ``_writer`` numbers it into deltas and snapshots.
         self._own = np.full(self.geometry.size, UNKNOWN, dtype=np.int8)
-        self._writer = MapWriter(config.agent_id, config.epoch, self.geometry)
+        self._writer = MapWriter(config.agent_id, config.epoch, self.geometry, layer=self.layer)
         #: The coordinator's broadcasts; a gap is repaired by fetching its snapshot at once.
         self.coord_map = MapReplica(self.geometry, gaps="resync")
         self._pending: Assignment | None = None
@@ -109,6 +119,7 @@ class ExplorerAgent(VehicleAgent):
         assignment = codec.decode(payload, Assignment)
         if assignment.agent_id != self.config.agent_id:
             raise ProtocolError(f"assignment for {assignment.agent_id} on my key")
+        self._check_assignment(assignment)
         pending = self._pending
         if assignment.iteration == self._last_executed or (
             pending is not None and pending.iteration == assignment.iteration
@@ -138,8 +149,12 @@ class ExplorerAgent(VehicleAgent):
         return self.coord_map.fused_through(keys.COORD_ID)
 
     def _fetch_coord_snapshot(self) -> None:
+        self._fetch_snapshot(self._k_coord_snapshot, self._join_coord_map)
+
+    def _fetch_snapshot(self, key: str, join: Callable[[MapDelta], None]) -> None:
+        """Query a snapshot of one of the coordinator's maps and ``join`` what answers."""
         try:
-            replies = self.bus.query(self._k_coord_snapshot, timeout_s=self.config.query_timeout_s)
+            replies = self.bus.query(key, timeout_s=self.config.query_timeout_s)
         except BusError as exc:  # a query during a link outage fails: retried on next need
             log.info("%s: coordinator snapshot query failed: %s", self.config.agent_id, exc)
             return
@@ -148,9 +163,9 @@ class ExplorerAgent(VehicleAgent):
                 snap = codec.decode(payload, MapDelta)
                 if not snap.snapshot:
                     raise ProtocolError("the coordinator answered a snapshot query with a delta")
-                self._join_coord_map(snap)
+                join(snap)
             except self.loop.rejects as exc:
-                self.loop.reject(exc, self._k_coord_snapshot)
+                self.loop.reject(exc, key)
 
     # -- an iteration ---------------------------------------------------------------------
 
@@ -163,15 +178,22 @@ class ExplorerAgent(VehicleAgent):
             self._pending = None
             self._execute(assignment, planned)
             return
+        if not self._has_plan_map(assignment):
+            return
+        self._pending = None
+        self._execute(assignment, self._after_wait(assignment))
+
+    def _has_plan_map(self, assignment: Assignment) -> bool:
+        """Whether the replica holds the broadcast the plan was made on (after waiting up to
+        ``map_wait_s``, the coordinator's snapshot is fetched once per wait)."""
         if assignment.map_seq > self._coord_seq():
             if self.loop.clock() - self._pending_since < self.config.map_wait_s:
-                return
+                return False
             self._fetch_coord_snapshot()
             self._pending_since = self.loop.clock()
             if assignment.map_seq > self._coord_seq():
-                return
-        self._pending = None
-        self._execute(assignment)
+                return False
+        return True
 
     def _planned_path(self, assignment: Assignment) -> list[tuple[float, float]] | None:
         """The coordinator's path from where this vehicle stands, unless this agent's map
@@ -186,8 +208,7 @@ class ExplorerAgent(VehicleAgent):
             return None
         pose = self.vehicle.pose()
         polyline = [(pose.x_m, pose.y_m), *((float(x), float(y)) for x, y in assignment.path_xy)]
-        plan_map = np.maximum(self.coord_map.cells, self.own_cells)
-        if path_blocked(plan_map, self.geometry, polyline, self.planner.robot_radius_m):
+        if path_blocked(self._plan_map(), self.geometry, polyline, self.planner.robot_radius_m):
             log.info(
                 "%s: the coordinator's path of iteration %d is blocked on my map: re-planning",
                 self.config.agent_id,
@@ -195,6 +216,24 @@ class ExplorerAgent(VehicleAgent):
             )
             return None
         return polyline
+
+    def _plan_map(self) -> npt.NDArray[np.int8]:
+        """The grid paths are checked and planned on: the coordinator's map joined with own."""
+        return np.maximum(self.coord_map.cells, self.own_cells)
+
+    def _after_wait(self, assignment: Assignment) -> list[tuple[float, float]] | None:
+        """The path to drive once the plan's map is in; None: plan one (the UGV's way)."""
+        return None
+
+    def _check_assignment(self, assignment: Assignment) -> None:
+        """Raise ProtocolError for an order this kind of agent cannot take (on the wire)."""
+
+    def _executed(self, assignment: Assignment, outcome: Outcome) -> None:
+        """Called once an order was carried out and reported."""
+
+    def _altitude_m(self) -> float:
+        """The height above the floor the vehicle's poses are at (0: a ground vehicle)."""
+        return 0.0
 
     def _execute(
         self, assignment: Assignment, planned: list[tuple[float, float]] | None = None
@@ -205,9 +244,8 @@ class ExplorerAgent(VehicleAgent):
         if assignment.has_goal:
             path = planned
             if path is None:
-                plan_map = np.maximum(self.coord_map.cells, self.own_cells)
                 path = self.planner.plan(
-                    plan_map,
+                    self._plan_map(),
                     self.geometry,
                     (start.x_m, start.y_m),
                     (assignment.goal_x_m, assignment.goal_y_m),
@@ -215,7 +253,7 @@ class ExplorerAgent(VehicleAgent):
             if path is None:
                 outcome = "unreachable"
             else:
-                poses = self.vehicle.move_along(path, max_distance_m=self.config.horizon_m)
+                poses = self.vehicle.move_along(path, max_distance_m=assignment.max_distance_m or self.config.horizon_m)
                 self._sense(self._sense_points(poses))
                 end = poses[-1] if poses else start
                 reached = math.dist((end.x_m, end.y_m), path[-1]) < 1e-6
@@ -232,6 +270,7 @@ class ExplorerAgent(VehicleAgent):
             stamp_s=end.t_s,
             x_m=end.x_m,
             y_m=end.y_m,
+            z_m=self._altitude_m(),
             yaw_rad=end.yaw_rad,
         )
         self.bus.put(self._k_pose, codec.encode(pose), "pose")
@@ -251,6 +290,7 @@ class ExplorerAgent(VehicleAgent):
             path_xy=path_xy,
         )
         self.bus.put(self._k_report, codec.encode(report), "control")
+        self._executed(assignment, outcome)
 
     def _sense_points(self, poses: list[VehiclePose]) -> list[VehiclePose]:
         """Poses every ``sense_step_m`` along the drive, the last one always included."""

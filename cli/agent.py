@@ -23,7 +23,6 @@ from cli.common import (
     configure_logging,
     exit_process,
     fail,
-    load_occupancy,
     overrides,
     parse_xy,
     stop_on_signals,
@@ -34,13 +33,20 @@ from protocol.config import ConfigError, config_from_mapping
 from protocol.errors import ConnectInterruptedError
 
 PROG = "tandem-agent"
-DESCRIPTION = """\\
+DESCRIPTION = """\
 Run one vehicle of a fleet: it joins the coordinator, follows its assignments, maps with its
-sensor and shares what it maps. With --backend sim the vehicle and its laser are simulated
-in --world.
+sensors and shares what it maps. With --backend sim the vehicle and its sensors are
+simulated in --world: a UGV (--kind ugv) drives the floor and maps it with a laser (desks
+block it); a MAV (--kind mav) flies at --altitude-m above the desks and maps the elevated
+layer with a down-facing depth sensor and a sonar.
 
-example:
+--world takes a built-in world name (floor-only or with desks), a map_server YAML or a
+world file (docs/worlds.md); --furnish N adds N desks to it, placed by --seed, so every
+process given the same --world, --furnish and --seed runs in the same world.
+
+examples:
   tandem-agent --id ugv1 --world room_with_corner --start=-1.5,2.0 -e tcp/127.0.0.1:7447
+  tandem-agent --id mav1 --kind mav --world office_desks --start=-1.5,2.0 --robot-radius-m 0.15
 
 A start with a negative X is one word: --start=-1.5,2.0."""
 DEFAULT_CONNECT = "tcp/127.0.0.1:7447"
@@ -60,9 +66,11 @@ _CONFIG_FLAGS = {
 
 def build_parser() -> argparse.ArgumentParser:
     """The command line of ``tandem-agent``."""
+    from sims.furnish import FurnishConfig
     from sims.simulated import SimVehicleSpec
 
     sim = SimVehicleSpec()
+    furnish = FurnishConfig()
     parser = argparse.ArgumentParser(
         prog=PROG, description=DESCRIPTION, formatter_class=HelpFormatter
     )
@@ -74,7 +82,27 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument(
         "--backend", choices=("sim",), default="sim", help="vehicle and sensor backend"
     )
-    parser.add_argument("--world", default=DEFAULT_WORLD, help="map YAML or built-in world name")
+    parser.add_argument(
+        "--world",
+        default=DEFAULT_WORLD,
+        help="built-in world name, map_server YAML or world file (see --list-worlds)",
+    )
+    parser.add_argument(
+        "--furnish",
+        type=int,
+        default=0,
+        metavar="N",
+        help="place N more desks in the world's free floor (with --seed)",
+    )
+    parser.add_argument(
+        "--seed", type=int, default=0, help="seed of the --furnish desks' places and sizes"
+    )
+    parser.add_argument(
+        "--furnish-radius-m",
+        type=float,
+        default=furnish.ugv_radius_m,
+        help="UGV radius the --furnish desks keep corridors open for",
+    )
     parser.add_argument(
         "--start", type=parse_xy, required=True, help="start X,Y in metres (map frame)"
     )
@@ -88,13 +116,19 @@ def build_parser() -> argparse.ArgumentParser:
         help="vehicle radius: paths keep this far from walls",
     )
     parser.add_argument(
-        "--laser-range-m", type=float, default=sim.laser_range_m, help="laser range in m"
+        "--altitude-m",
+        type=float,
+        default=sim.altitude_m,
+        help="a MAV's flying height above the floor (above every desk of the world)",
+    )
+    parser.add_argument(
+        "--laser-range-m", type=float, default=sim.laser_range_m, help="a UGV's laser range in m"
     )
     parser.add_argument(
         "--laser-resolution-deg",
         type=float,
         default=sim.laser_resolution_deg,
-        help="angle between laser rays in degrees",
+        help="angle between a UGV's laser rays in degrees",
     )
     parser.add_argument(
         "--horizon-m",
@@ -141,7 +175,13 @@ def _config(args: argparse.Namespace, argv: Sequence[str]) -> AgentConfig:
 def main(argv: Sequence[str] | None = None) -> int:
     """Run one agent until the coordinator ends the run or SIGINT/SIGTERM."""
     from sims.errors import SimError
-    from sims.simulated import SimVehicleSpec, simulated_explorer
+    from sims.run_world import build_world
+    from sims.simulated import (
+        SimVehicleSpec,
+        check_mav_altitude,
+        simulated_explorer,
+        simulated_mav,
+    )
 
     user_errors: tuple[type[Exception], ...] = (*USER_ERRORS, SimError)
     words = list(sys.argv[1:] if argv is None else argv)
@@ -154,19 +194,38 @@ def main(argv: Sequence[str] | None = None) -> int:
     stop = stop_on_signals()
     try:
         config = _config(args, words)
-        truth = load_occupancy(args.world)
+        if args.furnish < 0:
+            return fail(PROG, f"--furnish must be >= 0 (desks to place), got {args.furnish}")
+        if args.seed < 0:
+            return fail(PROG, f"--seed must be >= 0, got {args.seed}")
+        world = build_world(
+            args.world,
+            furnish_n=args.furnish,
+            seed=args.seed,
+            ugv_radius_m=args.furnish_radius_m,
+        )
+        truth = world.ugv_occupancy()
+        # Both kinds hand the coordinator the fingerprint of the UGVs' floor, the map it loads.
         config = dataclasses.replace(config, world_id=map_fingerprint(truth))
         spec = SimVehicleSpec(
             speed_mps=args.speed_mps,
             robot_radius_m=args.robot_radius_m,
             laser_range_m=args.laser_range_m,
             laser_resolution_deg=args.laser_resolution_deg,
+            altitude_m=args.altitude_m,
         )
-        if not truth.is_free(*args.start):
-            x_m, y_m = args.start
+        x_m, y_m = args.start
+        if config.kind == "mav":
+            check_mav_altitude(world, spec.altitude_m)  # before the bus, which may wait
+            if not world.floor.is_free(x_m, y_m):
+                return fail(PROG, f"--start {x_m},{y_m} is not above a free cell of the world")
+        elif not truth.is_free(x_m, y_m):
             return fail(PROG, f"--start {x_m},{y_m} is not on a free cell of the world")
         with Bus(bus_config_from_args(args), stop=stop) as bus:
-            simulated_explorer(bus, config, truth, args.start, spec).run(stop)
+            if config.kind == "mav":
+                simulated_mav(bus, config, world, args.start, spec).run(stop)
+            else:
+                simulated_explorer(bus, config, truth, args.start, spec).run(stop)
     except ConnectInterruptedError:
         pass  # stopped while waiting for the coordinator: the signal's exit code below
     except user_errors as exc:

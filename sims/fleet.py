@@ -6,6 +6,13 @@ same scenario runs as ``tandem-coordinator`` plus one ``tandem-agent`` per vehic
 with ``subprocess`` (never ``fork`` after a session is open). Both give the same
 ``iterations`` and ``total_distance_m`` for a seed: sync iterations make the run
 independent of timing.
+
+A scenario with ``mavs`` > 0 adds MAVs ``mav1..mavM`` (Dewan et al. 2013: UGVs map the floor,
+MAVs the surfaces above desks and tables). MAV i starts where UGV ((i - 1) mod N) + 1 starts
+and is paired with it (it follows that UGV while passive); the world is
+:func:`scenario_world` (any map or world file, furnished with ``furnish`` desks), in which
+UGVs drive and scan :meth:`~sims.elevated_world.ElevatedWorld.ugv_occupancy` (desks block
+them) and MAVs fly above the desks.
 """
 
 from __future__ import annotations
@@ -37,10 +44,11 @@ from gridmap.occupancy import OccupancyMap
 from gridmap.planning import traversable
 from protocol.bus import Bus, BusConfig
 from protocol.config import load_config
+from sims.elevated_world import ElevatedWorld
 from sims.endpoints import free_loopback_endpoint
 from sims.errors import SimError
-from sims.simulated import SimVehicleSpec, simulated_explorer
-from sims.worlds import load_world
+from sims.run_world import build_world, is_world_file_path, write_run_world
+from sims.simulated import DEFAULT_ALTITUDE_M, SimVehicleSpec, simulated_explorer, simulated_mav
 
 log = logging.getLogger(__name__)
 
@@ -58,10 +66,19 @@ class FleetStoppedError(FleetError):
 
 @dataclass(frozen=True, slots=True, kw_only=True)
 class ExploreScenario:
-    """One exploration run: the world, the fleet and every parameter that shapes it."""
+    """One exploration run: the world, the fleet and every parameter that shapes it.
+
+    ``world`` is a built-in world (floor-only or with an elevated layer), a map YAML or a
+    world file; ``furnish`` desks are added to it (:func:`scenario_world`). ``mavs`` MAVs fly
+    at ``mav_altitude_m`` with radius ``mav_radius_m`` at the UGVs' speed.
+    """
 
     world: str
     ugvs: int = 3
+    mavs: int = 0
+    furnish: int = 0
+    mav_altitude_m: float = DEFAULT_ALTITUDE_M
+    mav_radius_m: float = 0.15
     allocator: str = "nearest"
     seed: int = 0
     max_iterations: int = 1000
@@ -75,13 +92,23 @@ class ExploreScenario:
     starts: tuple[tuple[float, float], ...] = field(default=())
 
     def __post_init__(self) -> None:
+        if self.mavs < 0:
+            raise FleetError(f"mavs must be >= 0, got {self.mavs}")
         if self.ugvs < 1:
+            if self.mavs:
+                raise FleetError(
+                    f"{self.mavs} MAV(s) need at least one UGV to follow: give ugvs >= 1, got "
+                    f"{self.ugvs}"
+                )
             raise FleetError(f"ugvs must be >= 1, got {self.ugvs}")
+        if self.furnish < 0:
+            raise FleetError(f"furnish must be >= 0 (desks to place), got {self.furnish}")
         if self.starts and len(self.starts) != self.ugvs:
             raise FleetError(f"give {self.ugvs} starts, got {len(self.starts)}")
         if self.seed < 0:
             raise FleetError(f"seed must be >= 0 (numpy seeds are non-negative), got {self.seed}")
         _ = self.vehicle_spec  # validates speed, radius and laser (SimError)
+        _ = self.mav_spec  # validates the MAVs' radius and altitude (SimError)
         for name in ("horizon_m", "sense_step_m"):
             value = getattr(self, name)
             if not (math.isfinite(value) and value > 0):
@@ -103,9 +130,50 @@ class ExploreScenario:
         )
 
     @property
-    def agent_ids(self) -> list[str]:
-        """The vehicles' ids."""
+    def mav_spec(self) -> SimVehicleSpec:
+        """Speed, radius and altitude of every MAV of the scenario."""
+        return SimVehicleSpec(
+            speed_mps=self.speed_mps,
+            robot_radius_m=self.mav_radius_m,
+            altitude_m=self.mav_altitude_m,
+        )
+
+    @property
+    def ugv_ids(self) -> list[str]:
+        """The UGVs' ids: ugv1..ugvN."""
         return [f"ugv{i + 1}" for i in range(self.ugvs)]
+
+    @property
+    def mav_ids(self) -> list[str]:
+        """The MAVs' ids: mav1..mavM."""
+        return [f"mav{i + 1}" for i in range(self.mavs)]
+
+    @property
+    def agent_ids(self) -> list[str]:
+        """The vehicles' ids: the UGVs, then the MAVs."""
+        return self.ugv_ids + self.mav_ids
+
+    @property
+    def mav_pairs(self) -> dict[str, str]:
+        """The UGV each MAV starts at and follows: MAV i with UGV ((i - 1) mod N) + 1."""
+        return {f"mav{i + 1}": f"ugv{i % self.ugvs + 1}" for i in range(self.mavs)}
+
+
+def scenario_world(scenario: ExploreScenario) -> ElevatedWorld:
+    """The world of the scenario: its map or world file with ``furnish`` more desks, placed
+    with ``numpy.random.default_rng(scenario.seed)`` and keeping corridors open for its UGVs
+    (a floor-only map without furniture is a world without elevated regions).
+
+    Raises:
+        MapError: an unknown world or a bad map or world file.
+        FurnishError: the desks do not fit.
+    """
+    return build_world(
+        scenario.world,
+        furnish_n=scenario.furnish,
+        seed=scenario.seed,
+        ugv_radius_m=scenario.robot_radius_m,
+    )
 
 
 def choose_starts(
@@ -149,10 +217,19 @@ def resolve_starts(scenario: ExploreScenario, truth: OccupancyMap) -> list[tuple
     return choose_starts(truth, scenario.ugvs, radius_m=scenario.robot_radius_m, rng=rng)
 
 
+def agent_starts(scenario: ExploreScenario, truth: OccupancyMap) -> dict[str, tuple[float, float]]:
+    """Every vehicle's start, UGVs then MAVs: a MAV starts where the UGV it follows does
+    (``truth`` is the UGVs' floor, :func:`scenario_world` (...).ugv_occupancy())."""
+    starts = dict(zip(scenario.ugv_ids, resolve_starts(scenario, truth), strict=True))
+    for mav, ugv in scenario.mav_pairs.items():
+        starts[mav] = starts[ugv]
+    return starts
+
+
 def _coordinator_config(scenario: ExploreScenario) -> CoordinatorConfig:
     return CoordinatorConfig(
         fleet=scenario.fleet,
-        expected_agents=scenario.ugvs,
+        expected_agents=scenario.ugvs + scenario.mavs,
         max_iterations=scenario.max_iterations,
         exploration=ExplorationConfig(robot_radius_m=scenario.robot_radius_m),
         epoch=1,
@@ -175,10 +252,12 @@ def run_in_process(
         stop: set it (from a signal handler, say) to end the run after the current
             iteration; the result then holds everything mapped so far.
     """
-    truth = load_world(scenario.world)
-    starts = resolve_starts(scenario, truth)
+    world = scenario_world(scenario)
+    truth = world.ugv_occupancy()
+    starts = agent_starts(scenario, truth)
     endpoint = endpoint or free_loopback_endpoint()
     spec = scenario.vehicle_spec
+    mavs = set(scenario.mav_ids)
     errors: list[BaseException] = []
     stop = stop if stop is not None else threading.Event()
 
@@ -186,6 +265,7 @@ def run_in_process(
         try:
             config = AgentConfig(
                 agent_id=agent_id,
+                kind="mav" if agent_id in mavs else "ugv",
                 fleet=scenario.fleet,
                 horizon_m=scenario.horizon_m,
                 sense_step_m=scenario.sense_step_m,
@@ -195,7 +275,10 @@ def run_in_process(
                 mode="client", connect=(endpoint,), shared_memory=False, lease_s=AGENT_LEASE_S
             )
             with Bus(bus_config) as bus:
-                simulated_explorer(bus, config, truth, start, spec).run(stop)
+                if agent_id in mavs:
+                    simulated_mav(bus, config, world, start, scenario.mav_spec).run(stop)
+                else:
+                    simulated_explorer(bus, config, truth, start, spec).run(stop)
         except BaseException as exc:  # reported by the caller, never lost in a thread
             errors.append(exc)
             stop.set()
@@ -210,7 +293,7 @@ def run_in_process(
         )
         threads = [
             threading.Thread(target=agent_main, args=(a, s), name=a, daemon=True)
-            for a, s in zip(scenario.agent_ids, starts, strict=True)
+            for a, s in starts.items()
         ]
         for thread in threads:
             thread.start()
@@ -229,9 +312,33 @@ def run_in_process(
 
 
 def agent_argv(
-    scenario: ExploreScenario, agent_id: str, start: tuple[float, float], endpoint: str
+    scenario: ExploreScenario,
+    agent_id: str,
+    start: tuple[float, float],
+    endpoint: str,
+    *,
+    world: str | None = None,
 ) -> list[str]:
-    """The ``tandem-agent`` command line for one vehicle of the scenario."""
+    """The ``tandem-agent`` command line for one vehicle of the scenario (a MAV if
+    ``agent_id`` is one of :attr:`ExploreScenario.mav_ids`); ``world`` replaces the
+    scenario's (e.g. the furnished world written by :func:`write_run_world`)."""
+    mav = agent_id in scenario.mav_ids
+    if mav:
+        vehicle = [
+            "--robot-radius-m",
+            repr(scenario.mav_radius_m),
+            "--altitude-m",
+            repr(scenario.mav_altitude_m),
+        ]
+    else:
+        vehicle = [
+            "--robot-radius-m",
+            repr(scenario.robot_radius_m),
+            "--laser-range-m",
+            repr(scenario.laser_range_m),
+            "--laser-resolution-deg",
+            repr(scenario.laser_resolution_deg),
+        ]
     return [
         sys.executable,
         "-m",
@@ -239,21 +346,16 @@ def agent_argv(
         "--id",
         agent_id,
         "--kind",
-        "ugv",
+        "mav" if mav else "ugv",
         "--fleet",
         scenario.fleet,
         "--world",
-        scenario.world,
+        scenario.world if world is None else world,
         # One word with "=": a negative X would otherwise read as an option.
         f"--start={start[0]!r},{start[1]!r}",
         "--speed-mps",
         repr(scenario.speed_mps),
-        "--robot-radius-m",
-        repr(scenario.robot_radius_m),
-        "--laser-range-m",
-        repr(scenario.laser_range_m),
-        "--laser-resolution-deg",
-        repr(scenario.laser_resolution_deg),
+        *vehicle,
         "--horizon-m",
         repr(scenario.horizon_m),
         "--sense-step-m",
@@ -265,8 +367,11 @@ def agent_argv(
     ]
 
 
-def coordinator_argv(scenario: ExploreScenario, endpoint: str, result_path: Path) -> list[str]:
-    """The ``tandem-coordinator`` command line for the scenario."""
+def coordinator_argv(
+    scenario: ExploreScenario, endpoint: str, result_path: Path, *, world: str | None = None
+) -> list[str]:
+    """The ``tandem-coordinator`` command line for the scenario; ``world`` replaces the
+    scenario's (e.g. the UGV floor map written by :func:`write_run_world`)."""
     return [
         sys.executable,
         "-m",
@@ -274,9 +379,9 @@ def coordinator_argv(scenario: ExploreScenario, endpoint: str, result_path: Path
         "--fleet",
         scenario.fleet,
         "--world",
-        scenario.world,
+        scenario.world if world is None else world,
         "--expect",
-        str(scenario.ugvs),
+        str(scenario.ugvs + scenario.mavs),
         "--allocator",
         scenario.allocator,
         "--max-iterations",
@@ -300,15 +405,26 @@ def run_processes(
     ``stop`` (set by a signal handler, say) sends SIGTERM to every process: the coordinator
     ends the run after the current iteration and writes what it has, the agents leave.
     """
-    truth = load_world(scenario.world)
-    starts = resolve_starts(scenario, truth)
+    world = scenario_world(scenario)
+    starts = agent_starts(scenario, world.ugv_occupancy())
     endpoint = free_loopback_endpoint()
     with tempfile.TemporaryDirectory(prefix="tandem-run-") as tmp:
         result_path = Path(tmp) / "result.npz"
-        procs = [subprocess.Popen(coordinator_argv(scenario, endpoint, result_path))]
+        agents_world: str | None = None
+        coordinator_world: str | None = None
+        if scenario.furnish or is_world_file_path(scenario.world):
+            # A world only this process built (or one the coordinator's map reader does not
+            # take): every process loads the very same grids from the run's folder.
+            files = write_run_world(world, Path(tmp) / "world")
+            agents_world, coordinator_world = str(files.world), str(files.ugv_map)
+        procs = [
+            subprocess.Popen(
+                coordinator_argv(scenario, endpoint, result_path, world=coordinator_world)
+            )
+        ]
         procs += [
-            subprocess.Popen(agent_argv(scenario, a, s, endpoint))
-            for a, s in zip(scenario.agent_ids, starts, strict=True)
+            subprocess.Popen(agent_argv(scenario, a, s, endpoint, world=agents_world))
+            for a, s in starts.items()
         ]
         try:
             code = _wait_for(procs[0], timeout_s, stop, procs)

@@ -1,4 +1,4 @@
-"""Simulated vehicle backend and range sensor: the sims side of the agents' Protocols."""
+"""Simulated vehicle backend and sensors: the sims side of the agents' Protocols."""
 
 from __future__ import annotations
 
@@ -9,10 +9,13 @@ import numpy as np
 import numpy.typing as npt
 
 from agents.backend import VehiclePose
+from gridmap.elevated import ElevatedObservation
 from gridmap.occupancy import OccupancyMap
 from protocol.grid import GridGeometry
+from sims.elevated_world import ElevatedWorld
 from sims.errors import SimError
 from sims.laser import LaserConfig, LaserScanner
+from sims.mav_sensors import DepthSensor, DepthSensorConfig, Sonar, SonarConfig
 from sims.motion import follow_path
 
 #: Correlation length of the simulated tracking error.
@@ -120,3 +123,38 @@ class SimLaser:
     ) -> tuple[npt.NDArray[np.int64], npt.NDArray[np.int8]]:
         """Observed cells from a pose."""
         return self._scanner.scan(self.truth, x_m, y_m, yaw_rad)
+
+
+class SimMavSensors:
+    """A MAV's down-facing depth sensor and horizontal sonar in a world's surface field
+    (:mod:`sims.mav_sensors`): one reading holds the depth footprint and the sonar's
+    detections (the agents' ``ElevatedSensor``)."""
+
+    def __init__(
+        self,
+        world: ElevatedWorld,
+        *,
+        depth: DepthSensorConfig | None = None,
+        sonar: SonarConfig | None = None,
+    ) -> None:
+        self.world = world
+        self.geometry: GridGeometry = world.geometry
+        self._field = world.surface_field()
+        self._depth = DepthSensor(depth)
+        self._sonar = Sonar(sonar)
+
+    def observe(self, x_m: float, y_m: float, z_m: float, yaw_rad: float) -> ElevatedObservation:
+        """Both sensors' reading from ``(x_m, y_m)`` at ``z_m`` above the floor.
+
+        Raises:
+            SensorError: a non-finite pose, off the grid, or not above its cell.
+        """
+        below = self._depth.observe(self._field, x_m, y_m, z_m)
+        around = self._sonar.scan(self._field, x_m, y_m, yaw_rad, z_m)
+        return ElevatedObservation(
+            geometry=self.geometry,
+            indices=below.indices,
+            states=below.states,
+            heights_m=below.heights_m,
+            detected=around.detected,
+        )
