@@ -40,6 +40,7 @@ from coordinator.services.exploration import (
     RunResult,
 )
 from coordinator.services.result_io import load_result
+from coordinator.team_planning import TeamConfig
 from gridmap.occupancy import OccupancyMap
 from gridmap.planning import traversable
 from protocol.bus import Bus, BusConfig
@@ -232,6 +233,11 @@ def _coordinator_config(scenario: ExploreScenario) -> CoordinatorConfig:
         expected_agents=scenario.ugvs + scenario.mavs,
         max_iterations=scenario.max_iterations,
         exploration=ExplorationConfig(robot_radius_m=scenario.robot_radius_m),
+        team=TeamConfig(
+            mav_radius_m=scenario.mav_radius_m,
+            ugv_sensor_range_m=scenario.laser_range_m,
+            ugv_horizon_m=scenario.horizon_m,
+        ),
         epoch=1,
     )
 

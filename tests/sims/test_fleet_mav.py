@@ -40,7 +40,9 @@ ENDPOINT = "tcp/127.0.0.1:7447"
 def test_mavs_are_started_paired_with_their_ugvs() -> None:
     """MAV i is mav<i>, starts where UGV ((i - 1) mod N) + 1 does and runs with --kind mav,
     its radius and altitude; the coordinator expects UGVs + MAVs."""
-    scenario = ExploreScenario(world="office_desks", ugvs=2, mavs=3, mav_altitude_m=1.75)
+    scenario = ExploreScenario(
+        world="office_desks", ugvs=2, mavs=3, mav_altitude_m=1.75, horizon_m=4.0
+    )
     assert scenario.agent_ids == ["ugv1", "ugv2", "mav1", "mav2", "mav3"]
     assert scenario.mav_pairs == {"mav1": "ugv1", "mav2": "ugv2", "mav3": "ugv1"}
     starts = agent_starts(scenario, scenario_world(scenario).ugv_occupancy())
@@ -59,7 +61,9 @@ def test_mavs_are_started_paired_with_their_ugvs() -> None:
     )
     expect = coordinator_argv(scenario, ENDPOINT, "r.npz")  # type: ignore[arg-type]
     assert expect[expect.index("--expect") + 1] == "5"
-    assert _coordinator_config(scenario).expected_agents == 5
+    config = _coordinator_config(scenario)
+    assert config.expected_agents == 5
+    assert (config.team.mav_radius_m, config.team.ugv_horizon_m) == (0.15, scenario.horizon_m)
 
 
 def test_without_mavs_the_command_lines_are_todays() -> None:
