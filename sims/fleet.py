@@ -227,19 +227,33 @@ def agent_starts(scenario: ExploreScenario, truth: OccupancyMap) -> dict[str, tu
     return starts
 
 
+def _team_config(scenario: ExploreScenario) -> TeamConfig:
+    """What the coordinator's UGV+MAV planning must know of the scenario's vehicles."""
+    return TeamConfig(
+        mav_radius_m=scenario.mav_radius_m,
+        ugv_sensor_range_m=scenario.laser_range_m,
+        ugv_horizon_m=scenario.horizon_m,
+    )
+
+
 def _coordinator_config(scenario: ExploreScenario) -> CoordinatorConfig:
     return CoordinatorConfig(
         fleet=scenario.fleet,
         expected_agents=scenario.ugvs + scenario.mavs,
         max_iterations=scenario.max_iterations,
         exploration=ExplorationConfig(robot_radius_m=scenario.robot_radius_m),
-        team=TeamConfig(
-            mav_radius_m=scenario.mav_radius_m,
-            ugv_sensor_range_m=scenario.laser_range_m,
-            ugv_horizon_m=scenario.horizon_m,
-        ),
+        team=_team_config(scenario),
         epoch=1,
     )
+
+
+def _write_team_toml(team: TeamConfig, path: Path) -> None:
+    """A ``tandem-coordinator --config`` file holding the ``[team]`` fields the fleet sets."""
+    lines = ["[team]"] + [
+        f"{name} = {getattr(team, name)!r}"
+        for name in ("mav_radius_m", "ugv_sensor_range_m", "ugv_horizon_m")
+    ]
+    path.write_text("\n".join(lines) + "\n", encoding="utf-8")
 
 
 def run_in_process(
@@ -374,10 +388,18 @@ def agent_argv(
 
 
 def coordinator_argv(
-    scenario: ExploreScenario, endpoint: str, result_path: Path, *, world: str | None = None
+    scenario: ExploreScenario,
+    endpoint: str,
+    result_path: Path,
+    *,
+    world: str | None = None,
+    config: Path | None = None,
 ) -> list[str]:
     """The ``tandem-coordinator`` command line for the scenario; ``world`` replaces the
-    scenario's (e.g. the UGV floor map written by :func:`write_run_world`)."""
+    scenario's (e.g. the UGV floor map written by :func:`write_run_world`), ``config`` is a
+    ``--config`` file (the team settings run_processes writes when they are not the
+    defaults)."""
+    extra = [] if config is None else ["--config", str(config)]
     return [
         sys.executable,
         "-m",
@@ -396,6 +418,7 @@ def coordinator_argv(
         repr(scenario.robot_radius_m),
         "--result",
         str(result_path),
+        *extra,
         "-m",
         "router",
         "-l",
@@ -423,11 +446,16 @@ def run_processes(
             # take): every process loads the very same grids from the run's folder.
             files = write_run_world(world, Path(tmp) / "world")
             agents_world, coordinator_world = str(files.world), str(files.ugv_map)
-        procs = [
-            subprocess.Popen(
-                coordinator_argv(scenario, endpoint, result_path, world=coordinator_world)
-            )
-        ]
+        config: Path | None = None
+        team = _team_config(scenario)
+        if team != TeamConfig():
+            # What the in-process coordinator is given, for the same plans in both modes.
+            config = Path(tmp) / "coordinator.toml"
+            _write_team_toml(team, config)
+        argv = coordinator_argv(
+            scenario, endpoint, result_path, world=coordinator_world, config=config
+        )
+        procs = [subprocess.Popen(argv)]
         procs += [
             subprocess.Popen(agent_argv(scenario, a, s, endpoint, world=agents_world))
             for a, s in starts.items()

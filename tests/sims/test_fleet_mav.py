@@ -202,3 +202,20 @@ def test_tandem_agent_refuses_a_low_mav(capsys: pytest.CaptureFixture[str]) -> N
     assert "tandem-agent: error: a MAV at altitude_m=1.0" in capsys.readouterr().err
     assert agent_cli.main([*argv, "--furnish", "-1"]) == 2
     assert "--furnish must be >= 0" in capsys.readouterr().err
+
+
+def test_the_team_settings_reach_a_coordinator_process(tmp_path: Path) -> None:
+    """Non-default MAV radius, laser range or horizon go to tandem-coordinator in a --config
+    file, which gives it the team settings the in-process coordinator gets."""
+    from cli import coordinator as coordinator_cli
+    from sims.fleet import _team_config, _write_team_toml
+
+    scenario = ExploreScenario(world="office_desks", mavs=1, mav_radius_m=0.1, horizon_m=3.0)
+    path = tmp_path / "coordinator.toml"
+    _write_team_toml(_team_config(scenario), path)
+    argv = coordinator_argv(scenario, ENDPOINT, tmp_path / "r.npz", config=path)[3:]
+    parser = coordinator_cli.build_parser()
+    config = coordinator_cli._config(parser.parse_args(argv), argv)
+    assert config.team == _coordinator_config(scenario).team
+    assert config.expected_agents == 4
+    assert config.exploration.robot_radius_m == scenario.robot_radius_m
