@@ -63,7 +63,7 @@ def test_mavs_are_started_paired_with_their_ugvs() -> None:
     assert expect[expect.index("--expect") + 1] == "5"
     config = _coordinator_config(scenario)
     assert config.expected_agents == 5
-    assert (config.team.mav_radius_m, config.team.ugv_horizon_m) == (0.15, scenario.horizon_m)
+    assert (config.team.mav_radius_m, config.team.ugv_sensor_range_m) == (0.15, 8.0)
 
 
 def test_without_mavs_the_command_lines_are_todays() -> None:
@@ -205,12 +205,12 @@ def test_tandem_agent_refuses_a_low_mav(capsys: pytest.CaptureFixture[str]) -> N
 
 
 def test_the_team_settings_reach_a_coordinator_process(tmp_path: Path) -> None:
-    """Non-default MAV radius, laser range or horizon go to tandem-coordinator in a --config
+    """A non-default MAV radius or laser range goes to tandem-coordinator in a --config
     file, which gives it the team settings the in-process coordinator gets."""
     from cli import coordinator as coordinator_cli
     from sims.fleet import _team_config, _write_team_toml
 
-    scenario = ExploreScenario(world="office_desks", mavs=1, mav_radius_m=0.1, horizon_m=3.0)
+    scenario = ExploreScenario(world="office_desks", mavs=1, mav_radius_m=0.1, laser_range_m=6.0)
     path = tmp_path / "coordinator.toml"
     _write_team_toml(_team_config(scenario), path)
     argv = coordinator_argv(scenario, ENDPOINT, tmp_path / "r.npz", config=path)[3:]
