@@ -1,0 +1,152 @@
+"""Pictures of the allocation experiment in the manner of Dewan et al. 2013 Fig. 4.
+
+* :func:`plot_distance`: (a)-(c), distance per agent against the number of agents, one
+  panel per world, one line per allocator (mean over seeds, bars: one standard deviation);
+* :func:`plot_time`: (d)-(f), computation time per iteration against the number of agents:
+  the allocator alone (top) and the coordinator's whole planning step (bottom; the paper's
+  time includes path planning, §VI-B);
+* :func:`plot_time_vs_frontiers`: (g), allocator time per iteration against the number of
+  floor frontiers in that iteration (the paper varies the cluster bound instead);
+* :func:`plot_relaxed`: (h)-(i), constraints on vs relaxed, when the relaxed variants ran.
+
+Allocators keep one colour in every picture (the paper: IP red, incremental blue).
+"""
+
+from __future__ import annotations
+
+import statistics
+from collections.abc import Sequence
+from pathlib import Path
+from typing import TYPE_CHECKING, Any
+
+from experiments.allocation import IterationRow, RunRow
+from experiments.plots import agent_colour, new_figure, save_figure
+
+if TYPE_CHECKING:
+    from matplotlib.figure import Figure
+
+__all__ = ["plot_distance", "plot_relaxed", "plot_time", "plot_time_vs_frontiers"]
+
+_COLOURS = {
+    "ip": "tab:red",
+    "incremental": "tab:blue",
+    "nearest": "tab:gray",
+    "ip-relaxed": "tab:orange",
+    "incremental-relaxed": "tab:cyan",
+}
+
+
+def _colour(allocator: str, index: int) -> str:
+    return _COLOURS.get(allocator, agent_colour(index))
+
+
+def _worlds(rows: Sequence[RunRow]) -> list[str]:
+    return list(dict.fromkeys(r.world for r in rows))
+
+
+def _allocators(rows: Sequence[RunRow]) -> list[str]:
+    return list(dict.fromkeys(r.allocator for r in rows))
+
+
+def _panels(count: int, height_in: float = 3.6) -> tuple[Figure, list[Any]]:
+    fig, first = new_figure(4.2 * count, height_in)
+    first.remove()  # one panel per world replaces the single axes
+    axes = fig.subplots(1, count, squeeze=False)[0]
+    return fig, list(axes)
+
+
+def _curve(ax: Any, rows: Sequence[RunRow], field: str, label: str, colour: str) -> None:
+    """Mean of ``field`` over seeds per agent count, bars one standard deviation."""
+    xs = sorted({r.agents for r in rows})
+    vals = [[float(getattr(r, field)) for r in rows if r.agents == x] for x in xs]
+    mean = [statistics.fmean(v) for v in vals]
+    err = [statistics.stdev(v) if len(v) > 1 else 0.0 for v in vals]
+    ax.errorbar(xs, mean, yerr=err, fmt="-o", capsize=3, color=colour, label=label)
+    ax.set_xticks(xs)
+
+
+def _ran(rows: Sequence[RunRow]) -> list[RunRow]:
+    return [r for r in rows if r.stopped != "error"]
+
+
+def _by_world(
+    rows: Sequence[RunRow], allocators: Sequence[str], field: str, ylabel: str, path: Path
+) -> Path:
+    rows = _ran(rows)
+    worlds = _worlds(rows)
+    fig, axes = _panels(len(worlds))
+    for ax, world in zip(axes, worlds, strict=True):
+        for i, allocator in enumerate(allocators):
+            sel = [r for r in rows if r.world == world and r.allocator == allocator]
+            if sel:
+                _curve(ax, sel, field, allocator, _colour(allocator, i))
+        ax.set_title(f"{world} ({rows[0].mavs} MAVs)")
+        ax.set_xlabel("number of agents (UGVs + MAVs)")
+        ax.set_ylabel(ylabel)
+        ax.legend(fontsize=7)
+    return save_figure(fig, path, dpi=100)
+
+
+def plot_distance(rows: Sequence[RunRow], path: Path) -> Path:
+    """Fig. 4(a)-(c): distance per agent against agents, per world, one line per allocator."""
+    return _by_world(
+        rows, _allocators(rows), "distance_per_agent_m", "distance per agent [m]", path
+    )
+
+
+def plot_time(rows: Sequence[RunRow], path: Path) -> Path:
+    """Fig. 4(d)-(f): median time per iteration against agents: allocator, then planning."""
+    rows = _ran(rows)
+    worlds, allocators = _worlds(rows), _allocators(rows)
+    fig, first = new_figure(4.2 * len(worlds), 6.6)
+    first.remove()
+    grid = fig.subplots(2, len(worlds), squeeze=False)
+    fields = (
+        ("allocation_time_median_s", "allocator time / iteration [s]"),
+        ("planning_time_median_s", "planning time / iteration [s]"),
+    )
+    for col, world in enumerate(worlds):
+        for row_i, (field, label) in enumerate(fields):
+            ax = grid[row_i][col]
+            for i, allocator in enumerate(allocators):
+                sel = [r for r in rows if r.world == world and r.allocator == allocator]
+                if sel:
+                    _curve(ax, sel, field, allocator, _colour(allocator, i))
+            ax.set_yscale("log")
+            ax.set_title(world)
+            ax.set_xlabel("number of agents (UGVs + MAVs)")
+            ax.set_ylabel(label)
+            ax.legend(fontsize=7)
+    return save_figure(fig, path, dpi=100)
+
+
+def plot_time_vs_frontiers(iterations: Sequence[IterationRow], path: Path) -> Path:
+    """Fig. 4(g): allocator time per iteration against that iteration's floor frontiers
+    (dots per iteration, line: median per frontier count), one colour per allocator."""
+    fig, ax = new_figure(6.4, 4.4)
+    allocators = list(dict.fromkeys(r.allocator for r in iterations))
+    for i, allocator in enumerate(allocators):
+        sel = [r for r in iterations if r.allocator == allocator]
+        colour = _colour(allocator, i)
+        xs = [r.frontiers for r in sel]
+        ys = [max(r.allocation_time_s, 1e-6) for r in sel]
+        ax.scatter(xs, ys, s=6, alpha=0.3, color=colour)
+        counts = sorted(set(xs))
+        med = [statistics.median(y for x, y in zip(xs, ys, strict=True) if x == c) for c in counts]
+        ax.plot(counts, med, "-", color=colour, label=f"{allocator} (median)")
+    ax.set_yscale("log")
+    ax.set_xlabel("floor frontiers in the iteration")
+    ax.set_ylabel("allocator time (build + solve) [s]")
+    ax.set_title("time per iteration vs frontiers (all worlds and agent counts)")
+    ax.legend(fontsize=8)
+    return save_figure(fig, path, dpi=100)
+
+
+def plot_relaxed(rows: Sequence[RunRow], path: Path) -> Path | None:
+    """Fig. 4(h)-(i): ip vs ip-relaxed and ip-relaxed vs incremental-relaxed, distance per
+    agent; None (nothing drawn) unless ``ip-relaxed`` ran with ``ip``."""
+    present = set(_allocators(rows))
+    if not {"ip", "ip-relaxed"} <= present:
+        return None
+    pairs = [a for a in ("ip", "ip-relaxed", "incremental", "incremental-relaxed") if a in present]
+    return _by_world(rows, pairs, "distance_per_agent_m", "distance per agent [m]", path)
