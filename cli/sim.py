@@ -51,6 +51,7 @@ example:
 COMMAND_MODULES = ("cli.watchman", "cli.track_solve", "cli.inspection", "cli.track")
 #: Modules that add a sub-command of ``tandem-sim experiment``.
 EXPERIMENT_MODULES = (
+    "cli.experiment_allocation",
     "cli.experiment_gtsplib",
     "cli.experiment_tracking",
     "cli.experiment_watchman",
