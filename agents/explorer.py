@@ -253,7 +253,9 @@ class ExplorerAgent(VehicleAgent):
             if path is None:
                 outcome = "unreachable"
             else:
-                poses = self.vehicle.move_along(path, max_distance_m=self.config.horizon_m)
+                poses = self.vehicle.move_along(
+                    path, max_distance_m=assignment.max_distance_m or self.config.horizon_m
+                )
                 self._sense(self._sense_points(poses))
                 end = poses[-1] if poses else start
                 reached = math.dist((end.x_m, end.y_m), path[-1]) < 1e-6

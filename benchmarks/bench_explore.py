@@ -163,7 +163,7 @@ def warehouse_runs(args: argparse.Namespace) -> None:
             runs["coarse+paths"].append(summarise(full, "coarse", "follow"))
     med = {name: {
         "iteration": statistics.median(r["iteration_time_s"]["median"] for r in rows),
-        "planning": statistics.median(r["allocation_time_s"]["median"] for r in rows),
+        "planning": statistics.median(r["planning_time_s"]["median"] for r in rows),
         "wall": statistics.median(r["bench_wall_s"] for r in rows),
     } for name, rows in runs.items()}  # fmt: skip
     print(f"{'fleet':<15} {'iteration ms':>12} {'planning ms':>12} {'x iteration':>11} "

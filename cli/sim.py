@@ -37,7 +37,7 @@ from coordinator.services.exploration import RunResult
 from experiments.errors import ExperimentError
 from sims.errors import SimError
 from sims.fleet import ExploreScenario, FleetStoppedError
-from sims.worlds import DEFAULT_WORLD
+from sims.worlds import DEMO_WORLD
 
 #: User errors of the simulation commands (exit 2, no traceback).
 SIM_ERRORS: tuple[type[Exception], ...] = (*USER_ERRORS, SimError, ExperimentError)
@@ -57,10 +57,17 @@ EXPERIMENT_MODULES = (
     "cli.experiment_watchman",
 )
 
+#: The quick start: UGVs and MAVs on a world with desks, allocated by the integer program.
+DEMO_MAVS = 2
+DEMO_ALLOCATOR = "ip"
+
 #: ``explore`` flags and the ExploreScenario fields they set.
 _SCENARIO_FLAGS = {
     "world": "world",
     "ugv": "ugvs",
+    "mav": "mavs",
+    "furnish": "furnish",
+    "mav_altitude_m": "mav_altitude_m",
     "allocator": "allocator",
     "seed": "seed",
     "max_iterations": "max_iterations",
@@ -72,20 +79,48 @@ _SCENARIO_FLAGS = {
 
 
 def _register_explore(subparsers: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
-    defaults = ExploreScenario(world=DEFAULT_WORLD)
+    defaults = ExploreScenario(world=DEMO_WORLD)
     parser = subparsers.add_parser(
         "explore",
-        help="UGVs explore a world",
-        description="A simulated fleet explores a world; writes summary.json and map.png.",
+        help="UGVs and MAVs explore a world",
+        description=(
+            "A simulated fleet of UGVs (the floor) and MAVs (surfaces above it: desks, "
+            "tables) explores a world; writes summary.json and map.png."
+        ),
         formatter_class=HelpFormatter,
     )
-    parser.add_argument("--world", default=DEFAULT_WORLD, help="built-in world name or map YAML")
+    parser.add_argument(
+        "--world",
+        default=DEMO_WORLD,
+        help="built-in world name (--list-worlds), map_server YAML or world file (docs/worlds.md)",
+    )
     parser.add_argument("--ugv", type=int, default=defaults.ugvs, help="number of UGVs")
+    parser.add_argument(
+        "--mav",
+        type=int,
+        default=None,
+        help=f"number of MAVs, each starting with and following a UGV (default: {DEMO_MAVS} "
+        "on a world with desks or with --furnish, else 0)",
+    )
+    parser.add_argument(
+        "--furnish",
+        type=int,
+        default=0,
+        metavar="N",
+        help="place N more desks/tables (seeded by --seed) in the world's free floor",
+    )
+    parser.add_argument(
+        "--mav-altitude-m",
+        type=float,
+        default=defaults.mav_altitude_m,
+        help="the MAVs' flight altitude (above every desk)",
+    )
     parser.add_argument(
         "--allocator",
         choices=sorted(ALLOCATORS),
-        default=defaults.allocator,
-        help="how frontiers are assigned",
+        default=DEMO_ALLOCATOR,
+        help="how frontiers are assigned: the integer program of Dewan et al. 2013 (ip), "
+        "its incremental greedy baseline, or each robot's nearest frontier",
     )
     parser.add_argument("--seed", type=int, default=defaults.seed, help="seed of the start poses")
     parser.add_argument(
@@ -141,7 +176,16 @@ def _scenario(args: argparse.Namespace, argv: Sequence[str]) -> ExploreScenario:
         base = ExploreScenario(world=args.world)
     else:
         base = ExploreScenario.from_file(args.config)
-    return dataclasses.replace(base, **overrides(args, argv, args.parser, _SCENARIO_FLAGS))
+    changes = overrides(args, argv, args.parser, _SCENARIO_FLAGS)
+    if changes.get("mavs", 0) is None:
+        del changes["mavs"]
+    scenario = dataclasses.replace(base, **changes)
+    if args.mav is None and args.config is None:
+        from sims.fleet import scenario_world
+
+        furnished = scenario.furnish > 0 or bool(scenario_world(scenario).regions)
+        scenario = dataclasses.replace(scenario, mavs=DEMO_MAVS if furnished else 0)
+    return scenario
 
 
 def _run_explore(args: argparse.Namespace, argv: Sequence[str]) -> int:
@@ -231,10 +275,13 @@ def _print_table(summary: dict[str, Any]) -> None:
     console = Console()
     console.print(table)
     it = summary["iteration_time_s"]
+    coverage = summary["coverage"]
+    elevated = coverage.get("elevated")
     console.print(
         f"completed: {summary['completed']}  iterations: {summary['iterations']}  "
-        f"floor coverage: {summary['coverage']['floor']:.1%}  "
-        f"iteration median/p95: {it['median'] * 1e3:.1f}/{it['p95'] * 1e3:.1f} ms  "
+        f"floor coverage: {coverage['floor']:.1%}  "
+        + ("" if elevated is None else f"elevated coverage: {elevated:.1%}  ")
+        + f"iteration median/p95: {it['median'] * 1e3:.1f}/{it['p95'] * 1e3:.1f} ms  "
         f"wall: {summary['wall_time_s']:.1f} s"
     )
 

@@ -54,6 +54,8 @@ from protocol.messages import DETECTED
 __all__ = ["TeamConfig", "TeamPlanner", "air_map", "floor_utility", "mav_frontier_goals"]
 
 SURFACE = 100
+#: The goal utilities :class:`TeamConfig` offers.
+UTILITIES = ("cells", "uniform")
 
 
 @dataclass(frozen=True, slots=True, kw_only=True)
@@ -70,6 +72,12 @@ class TeamConfig:
         mav_goal_spacing_m: distance between the goals sampled on one MAV frontier.
         max_mav_goals: most MAV goals per iteration (the paper's frontier-cluster bound).
         utility_rays: rays cast per floor goal for its utility.
+        ugv_horizon_m: how far a UGV drives per iteration (the agents' ``horizon_m``): a
+            passive MAV follows its UGV that far.
+        utility: ``"cells"`` (V = the cells the sensor would see, as §III-C defines it) or
+            ``"uniform"`` (V = 1 for every goal: only distance matters).
+        mav_blacklist_radius_m: a MAV goal reached (or found unreachable) that is still a
+            frontier bans goals this close (smaller than the floor's: a footprint is small).
     """
 
     mav_radius_m: float = 0.15
@@ -80,6 +88,9 @@ class TeamConfig:
     mav_goal_spacing_m: float = 0.6
     max_mav_goals: int = 40
     utility_rays: int = 32
+    ugv_horizon_m: float = 5.0
+    utility: str = "cells"
+    mav_blacklist_radius_m: float = 0.2
 
     def __post_init__(self) -> None:
         for name in (
@@ -88,6 +99,7 @@ class TeamConfig:
             "ugv_sensor_range_m",
             "footprint_m",
             "min_separation_m",
+            "mav_blacklist_radius_m",
         ):
             value = getattr(self, name)
             if not (math.isfinite(value) and value >= 0):
@@ -98,6 +110,10 @@ class TeamConfig:
             )
         if self.max_mav_goals < 1 or self.utility_rays < 1:
             raise CoordinatorError("max_mav_goals and utility_rays must be >= 1")
+        if not (math.isfinite(self.ugv_horizon_m) and self.ugv_horizon_m > 0):
+            raise CoordinatorError(f"ugv_horizon_m must be > 0, got {self.ugv_horizon_m}")
+        if self.utility not in UTILITIES:
+            raise CoordinatorError(f"utility must be one of {UTILITIES}, got {self.utility!r}")
 
 
 class _CostOnly:
@@ -110,9 +126,13 @@ class _CostOnly:
 
 
 def air_map(floor: npt.NDArray[np.int8], elevated: npt.NDArray[np.int8]) -> npt.NDArray[np.int8]:
-    """The map a MAV flies on: the floor map with every elevated cell (>= DETECTED) free."""
-    air = np.array(floor, dtype=np.int8, copy=True)
-    air[np.asarray(elevated) >= DETECTED] = FREE
+    """The map a MAV flies on: the floor map with every elevated cell (>= DETECTED) free, and
+    the cells next to a mapped surface that nobody has seen, from above or from the floor (a
+    desk's interior: the lasers stop at its edges); walls a laser saw stay walls."""
+    grid, ground = np.asarray(elevated), np.asarray(floor)
+    air = np.array(ground, dtype=np.int8, copy=True)
+    near_surface = ndimage.binary_dilation(grid == SURFACE, structure=np.ones((3, 3), dtype=bool))
+    air[(grid >= DETECTED) | ((grid == UNKNOWN) & (ground == UNKNOWN) & near_surface)] = FREE
     return air
 
 
@@ -124,51 +144,81 @@ def walls(floor: npt.NDArray[np.int8], elevated: npt.NDArray[np.int8]) -> npt.ND
     return blocked
 
 
+def unmapped_surface(
+    floor: npt.NDArray[np.int8], elevated: npt.NDArray[np.int8]
+) -> npt.NDArray[np.bool_]:
+    """Cells that are, or may be, surface still to map from above: DETECTED cells, and cells
+    unknown from above that the floor does not show free (a desk's interior: the UGVs'
+    lasers stop at its edges) next to a mapped surface cell."""
+    grid, ground = np.asarray(elevated), np.asarray(floor)
+    eight = np.ones((3, 3), dtype=bool)
+    hidden = (grid == UNKNOWN) & (ground != FREE)
+    near_surface = ndimage.binary_dilation(grid == SURFACE, structure=eight)
+    result: npt.NDArray[np.bool_] = (grid == DETECTED) | (hidden & near_surface)
+    return result
+
+
 def mav_frontier_goals(
     elevated: npt.NDArray[np.int8],
     geometry: GridGeometry,
     *,
+    floor: npt.NDArray[np.int8] | None = None,
     spacing_m: float,
     max_goals: int,
     first_id: int = 0,
 ) -> list[Goal]:
-    """Goals on the MAV frontiers of the elevated layer (see the module docstring).
+    """Goals on the MAV frontiers of the elevated layer (Dewan et al. 2013 §III-B).
 
-    Each 8-connected group of DETECTED cells is one frontier; its cells are binned into
-    squares of ``spacing_m`` and each bin's goal is its cell nearest the bin's mean. Goals of
-    the largest groups come first; at most ``max_goals`` are kept.
+    * Passive MAV frontiers: 8-connected groups of DETECTED cells touching no mapped surface
+      (a region the sonar found that nobody has mapped); goals on the group's cells.
+    * Active MAV frontiers: the contour of a blob being mapped: mapped surface cells next
+      to :func:`unmapped_surface` cells, and DETECTED cells touching a mapped surface; goals
+      on those cells (surface cells, so a MAV can hover there; its footprint reaches in).
+
+    Each group's cells are binned into squares of ``spacing_m`` and each bin's goal is its
+    cell nearest the bin's mean. Goals of the largest groups come first; at most
+    ``max_goals`` are kept. Without ``floor`` only DETECTED cells count as unmapped.
     """
     grid = np.asarray(elevated)
+    eight = np.ones((3, 3), dtype=bool)
+    ground = np.full(grid.shape, FREE, dtype=np.int8) if floor is None else np.asarray(floor)
+    surface = grid == SURFACE
+    todo = unmapped_surface(ground, grid)
     detected = grid == DETECTED
-    if not detected.any():
-        return []
-    labels, count = ndimage.label(detected, structure=np.ones((3, 3), dtype=bool))
-    touching = ndimage.binary_dilation(grid == SURFACE, structure=np.ones((3, 3), dtype=bool))
-    stride = max(1, round(spacing_m / geometry.resolution_m))
-    iy, ix = np.nonzero(detected)
-    lab = labels[iy, ix]
-    order = np.argsort(-np.bincount(lab, minlength=count + 1)[1:], kind="stable") + 1
+    touching = ndimage.binary_dilation(surface, structure=eight)
+    contour = surface & ndimage.binary_dilation(todo, structure=eight)
+    groups, _ = ndimage.label(detected, structure=eight)
+    being_mapped = np.isin(groups, np.unique(groups[detected & touching])) & detected
+    passive_cells = detected & ~being_mapped
+    active_cells = contour | being_mapped
     goals: list[Goal] = []
-    for group in order.tolist():
-        mask = lab == group
-        gx, gy = ix[mask], iy[mask]
-        active = bool(touching[gy, gx].any())
-        bins = (gy // stride) * (geometry.width // stride + 1) + gx // stride
-        for b in np.unique(bins).tolist():
-            sel = bins == b
-            bx, by = gx[sel], gy[sel]
-            k = int(np.argmin((bx - bx.mean()) ** 2 + (by - by.mean()) ** 2))
-            cell = (int(bx[k]), int(by[k]))
-            goals.append(
-                Goal(
-                    frontier_id=first_id + group,
-                    cell=cell,
-                    xy_m=geometry.cell_to_world(*cell),
-                    kind="mav_active" if active else "mav_passive",
+    stride = max(1, round(spacing_m / geometry.resolution_m))
+    for cells, kind in ((active_cells, "mav_active"), (passive_cells, "mav_passive")):
+        if not cells.any():
+            continue
+        labels, count = ndimage.label(cells, structure=eight)
+        iy, ix = np.nonzero(cells)
+        lab = labels[iy, ix]
+        order = np.argsort(-np.bincount(lab, minlength=count + 1)[1:], kind="stable") + 1
+        for group in order.tolist():
+            mask = lab == group
+            gx, gy = ix[mask], iy[mask]
+            bins = (gy // stride) * (geometry.width // stride + 1) + gx // stride
+            for b in np.unique(bins).tolist():
+                sel = bins == b
+                bx, by = gx[sel], gy[sel]
+                k = int(np.argmin((bx - bx.mean()) ** 2 + (by - by.mean()) ** 2))
+                cell = (int(bx[k]), int(by[k]))
+                goals.append(
+                    Goal(
+                        frontier_id=first_id + group + (0 if kind == "mav_active" else 500_000),
+                        cell=cell,
+                        xy_m=geometry.cell_to_world(*cell),
+                        kind=kind,
+                    )
                 )
-            )
-            if len(goals) >= max_goals:
-                return goals
+                if len(goals) >= max_goals:
+                    return goals
     return goals
 
 
@@ -205,10 +255,10 @@ def floor_utility(
 
 
 def _footprint_utility(
-    elevated: npt.NDArray[np.int8], cells: Sequence[tuple[int, int]], radius_cells: int
+    todo: npt.NDArray[np.bool_], cells: Sequence[tuple[int, int]], radius_cells: int
 ) -> npt.NDArray[np.float64]:
-    """Detected-unmapped cells within a square of ``radius_cells`` around each cell."""
-    detected = (np.asarray(elevated) == DETECTED).astype(np.int64)
+    """Cells still to map (``todo``) within a square of ``radius_cells`` around each cell."""
+    detected = np.asarray(todo).astype(np.int64)
     table = np.zeros((detected.shape[0] + 1, detected.shape[1] + 1), dtype=np.int64)
     table[1:, 1:] = detected.cumsum(0).cumsum(1)
     out = np.empty(len(cells))
@@ -234,16 +284,18 @@ def _not_near(
     ]
 
 
-#: How far from a MAV goal a UGV's watch place is looked for.
-_WATCH_REACH_M = 1.5
+#: How far from a MAV goal a UGV's watch places are looked for.
+_WATCH_REACH_M = 2.5
 
 
 def _watch_goals(
     floor: npt.NDArray[np.int8], geometry: GridGeometry, mav_goals: Sequence[Goal], radius_m: float
 ) -> list[Goal]:
-    """For each MAV goal, the known-free floor cell nearest to it with the UGV's clearance
-    (within :data:`_WATCH_REACH_M`): a place a UGV can stand to see a MAV there. One goal per
-    distinct cell; a MAV goal with no such cell nearby gets none."""
+    """For each MAV goal, places a UGV can stand to see a MAV there: in each of the four
+    quadrants around it, the known-free floor cell nearest to it with the UGV's clearance
+    (within :data:`_WATCH_REACH_M`). Several directions, because a desk or a wall may hide the
+    goal from one side (the program picks a place that does see it, Eq. 7). One goal per
+    distinct cell."""
     grid = np.asarray(floor)
     res = geometry.resolution_m
     reach = max(1, math.ceil(_WATCH_REACH_M / res))
@@ -261,21 +313,25 @@ def _watch_goals(
             if occupied.any()
             else np.full(window.shape, np.inf)
         )
-        ok = (window == FREE) & (clearance > radius_m)
-        ys, xs = np.nonzero(ok)
-        if xs.size == 0:
-            continue
-        d2 = (xs + x0 - gx) ** 2 + (ys + y0 - gy) ** 2
-        k = int(np.argmin(d2))
-        if d2[k] > reach * reach:
-            continue
-        cell = (int(xs[k] + x0), int(ys[k] + y0))
-        if cell in seen:
-            continue
-        seen.add(cell)
-        out.append(
-            Goal(frontier_id=goal.frontier_id, cell=cell, xy_m=geometry.cell_to_world(*cell))
-        )
+        ys, xs = np.nonzero((window == FREE) & (clearance > radius_m))
+        dx, dy = xs + x0 - gx, ys + y0 - gy
+        d2 = dx * dx + dy * dy
+        for quadrant in (
+            (dx >= 0) & (dy > 0),
+            (dx > 0) & (dy <= 0),
+            (dx <= 0) & (dy < 0),
+            (dx < 0) & (dy >= 0),
+        ):
+            near = np.flatnonzero(quadrant & (d2 <= reach * reach))
+            if near.size == 0:
+                continue
+            k = int(near[np.argmin(d2[near])])
+            cell = (int(xs[k] + x0), int(ys[k] + y0))
+            if cell in seen:
+                continue
+            seen.add(cell)
+            xy_m = geometry.cell_to_world(*cell)
+            out.append(Goal(frontier_id=goal.frontier_id, cell=cell, xy_m=xy_m))
     return out
 
 
@@ -346,16 +402,17 @@ class TeamPlanner:
         mav_goals: list[Goal] = []
         watch: list[Goal] = []
         if flyers:
-            mav_goals = _not_near(
+            self.air.update(air_map(floor, elevated))
+            mav_goals = self._hover_cells(
                 mav_frontier_goals(
                     elevated,
                     geo,
+                    floor=floor,
                     spacing_m=team.mav_goal_spacing_m,
                     max_goals=team.max_mav_goals,
                     first_id=1_000_000,
                 ),
                 mav_blacklist_xy,
-                self.config.blacklist_radius_m,
             )
             watch = _watch_goals(floor, geo, mav_goals, self.config.robot_radius_m)
         base = self.floor.plan(
@@ -371,7 +428,6 @@ class TeamPlanner:
         costs[:n_u, :n_ug] = base.problem.costs_m
         fields: DistanceFields | None = None
         if flyers:
-            self.air.update(air_map(floor, elevated))
             fields = self.air.distances([self.air.start_cell(r.x_m, r.y_m) for r in flyers])
             if mav_goals:
                 costs[n_u:, n_ug:] = fields.costs([g.cell for g in mav_goals])
@@ -386,12 +442,14 @@ class TeamPlanner:
                     rays=team.utility_rays,
                 ),
                 _footprint_utility(
-                    elevated,
+                    unmapped_surface(floor, elevated),
                     [g.cell for g in mav_goals],
                     max(1, round(team.footprint_m / geo.resolution_m)),
                 ),
             ]
         )
+        if team.utility == "uniform":
+            utility = np.ones(len(goals))
         utility[n_floor:n_ug] = 0.0  # a watch place is worth only the MAV goal it enables
         problem = self._problem(
             order, goals, costs, utility, floor=floor, elevated=elevated, mavs=mavs, fields=fields
@@ -417,6 +475,23 @@ class TeamPlanner:
             route=route,
             watch_goals=frozenset(range(n_floor, n_ug)),
         )
+
+    def _hover_cells(
+        self, goals: list[Goal], blacklist_xy: Sequence[tuple[float, float]]
+    ) -> list[Goal]:
+        """MAV goals moved to the nearest cell a MAV may hover over (its radius clear of
+        walls) within the depth footprint, which still covers the frontier cell; goals with
+        none, or near a blacklisted place, are dropped; one goal per hover cell."""
+        out: list[Goal] = []
+        seen: set[tuple[int, int]] = set()
+        for goal in goals:
+            cell = self.air.nearest_passable(goal.cell, max_distance_m=self.team.footprint_m)
+            if cell is None or cell in seen:
+                continue
+            seen.add(cell)
+            xy = self.geometry.cell_to_world(*cell)
+            out.append(Goal(frontier_id=goal.frontier_id, cell=cell, xy_m=xy, kind=goal.kind))
+        return _not_near(out, blacklist_xy, self.team.mav_blacklist_radius_m)
 
     def cell_of(self, robot: RobotState) -> tuple[int, int]:
         """The grid cell a robot stands on (clamped onto the grid)."""

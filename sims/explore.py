@@ -2,7 +2,9 @@
 
 The command ``tandem-sim explore`` and the experiments call :func:`explore`; it runs the
 scenario in one process (a router session and the agents' client sessions on threads) or as
-one OS process per vehicle, and measures floor coverage against the world's ground truth.
+one OS process per vehicle, and measures coverage against the world's ground truth: the
+floor F the UGVs can reach and, in a world with an elevated layer, the surfaces A above it
+(Dewan et al. 2013 §III-A).
 """
 
 from __future__ import annotations
@@ -12,11 +14,19 @@ from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any
 
+import numpy as np
+import numpy.typing as npt
+
 from coordinator.services.exploration import IterationInfo, RunResult
 from coordinator.services.summary import FloorCoverage, build_summary
 from gridmap.occupancy import OccupancyMap
-from sims.fleet import ExploreScenario, resolve_starts, run_in_process, run_processes
-from sims.worlds import load_world
+from sims.fleet import (
+    ExploreScenario,
+    resolve_starts,
+    run_in_process,
+    run_processes,
+    scenario_world,
+)
 
 __all__ = ["ExploreRun", "Progress", "explore"]
 
@@ -31,6 +41,8 @@ class ExploreRun:
     scenario: ExploreScenario
     result: RunResult
     truth: OccupancyMap
+    #: The elevated cells to map (reachable surfaces of the world); None without any.
+    surface: npt.NDArray[np.bool_] | None = None
 
     def summary(self) -> dict[str, Any]:
         """The summary.json document."""
@@ -40,6 +52,7 @@ class ExploreRun:
             world=self.scenario.world,
             seed=self.scenario.seed,
             allocator=self.scenario.allocator,
+            surface=self.surface,
         )
 
 
@@ -58,10 +71,12 @@ def explore(
         SimError: the world or the scenario is invalid, or the fleet failed.
         GridMapError: the map cannot be read.
     """
-    truth = load_world(scenario.world)
+    world = scenario_world(scenario)
+    truth = world.ugv_occupancy()
+    surface = world.reachable_surface(resolve_starts(scenario, truth)) if world.regions else None
     if processes:
         result = run_processes(scenario, stop=stop)
-        return ExploreRun(scenario=scenario, result=result, truth=truth)
+        return ExploreRun(scenario=scenario, result=result, truth=truth, surface=surface)
     on_iteration: Callable[[IterationInfo], None] | None = None
     if progress is not None:
         meter = FloorCoverage(truth, resolve_starts(scenario, truth))
@@ -72,4 +87,4 @@ def explore(
                 report(meter.of(info.cells), info.iteration + 1)
 
     result = run_in_process(scenario, progress=on_iteration, stop=stop)
-    return ExploreRun(scenario=scenario, result=result, truth=truth)
+    return ExploreRun(scenario=scenario, result=result, truth=truth, surface=surface)

@@ -229,7 +229,11 @@ def agent_starts(scenario: ExploreScenario, truth: OccupancyMap) -> dict[str, tu
 
 def _team_config(scenario: ExploreScenario) -> TeamConfig:
     """What the coordinator's UGV+MAV planning must know of the scenario's vehicles."""
-    return TeamConfig(mav_radius_m=scenario.mav_radius_m, ugv_sensor_range_m=scenario.laser_range_m)
+    return TeamConfig(
+        mav_radius_m=scenario.mav_radius_m,
+        ugv_sensor_range_m=scenario.laser_range_m,
+        ugv_horizon_m=scenario.horizon_m,
+    )
 
 
 def _coordinator_config(scenario: ExploreScenario) -> CoordinatorConfig:
@@ -246,7 +250,8 @@ def _coordinator_config(scenario: ExploreScenario) -> CoordinatorConfig:
 def _write_team_toml(team: TeamConfig, path: Path) -> None:
     """A ``tandem-coordinator --config`` file holding the ``[team]`` fields the fleet sets."""
     lines = ["[team]"] + [
-        f"{name} = {getattr(team, name)!r}" for name in ("mav_radius_m", "ugv_sensor_range_m")
+        f"{name} = {getattr(team, name)!r}"
+        for name in ("mav_radius_m", "ugv_sensor_range_m", "ugv_horizon_m")
     ]
     path.write_text("\n".join(lines) + "\n", encoding="utf-8")
 

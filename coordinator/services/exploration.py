@@ -356,7 +356,9 @@ class ExplorationCoordinator:
     ) -> None:
         self._orders = {}
         cell_of = {r.agent_id: self.planner.cell_of(r) for r in states if r.kind != "mav"}
-        orders = self.team.orders(plan, states, self.geometry, cell_of)
+        orders = self.team.orders(
+            plan, states, self.geometry, cell_of, ugv_horizon_m=self.config.team.ugv_horizon_m
+        )
         for record in robots:
             order = orders[record.agent_id]
             if order.layer is None:
@@ -375,6 +377,7 @@ class ExplorationCoordinator:
                 map_seq=self._sent.seq,
                 frontier_id=order.frontier_id,
                 role=order.role,
+                max_distance_m=order.max_distance_m,
                 path_xy=order.path_xy if order.has_goal else np.zeros((0, 2), dtype=np.float32),
             )
             self._orders[record.agent_id] = (assignment, self.clock())
@@ -444,6 +447,19 @@ class ExplorationCoordinator:
             if not plan.any_reachable:
                 completed = True
                 break
+            if not plan.allocation.recall and all(
+                g is None for g in plan.allocation.goal_of.values()
+            ):
+                # Goals are reachable but no allotment is feasible (a MAV goal no UGV can
+                # watch, Eq. 7): nothing would ever change, so the run is as done as it gets.
+                log.warning(
+                    "iteration %d: %d goals reachable but none can be allotted under the "
+                    "constraints (e.g. no UGV can watch a MAV there): ending the run",
+                    self._iteration,
+                    int(np.isfinite(plan.problem.costs_m).any(axis=0).sum()),
+                )
+                completed = True
+                break
             self._reports = {}
             self._drive_s = 0.0
             self._publish_status("running")
@@ -484,6 +500,8 @@ class ExplorationCoordinator:
             agents=dict(sorted((a, r) for a, r in self.agents.items() if r.epoch >= 0)),
             cells=self.fusion.cells.copy(),
             elevated_cells=self.fusion.layer("elevated").cells.copy(),
+            build_times_s=list(self.build_times_s),
+            solve_times_s=list(self.solve_times_s),
             geometry=self.geometry,
             iteration_times_s=iteration_times,
             allocation_times_s=allocation_times,

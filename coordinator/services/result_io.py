@@ -44,6 +44,8 @@ def save_result(result: RunResult, path: str | Path) -> None:
         "mission_times_s": result.mission_times_s,
         "first_iteration": result.first_iteration,
         "planning_cell_m": result.planning_cell_m,
+        "build_times_s": result.build_times_s,
+        "solve_times_s": result.solve_times_s,
         "agents": [
             {
                 "agent_id": r.agent_id,
@@ -64,6 +66,8 @@ def save_result(result: RunResult, path: str | Path) -> None:
     arrays["meta"] = np.frombuffer(json.dumps(meta).encode(), dtype=np.uint8)
     arrays["cells"] = result.cells
     arrays["frontier_cells"] = result.frontier_cells
+    if result.elevated_cells is not None:
+        arrays["elevated_cells"] = result.elevated_cells
     arrays["newly_free"] = (
         np.concatenate(result.newly_free).astype(np.uint32)
         if result.newly_free
@@ -114,6 +118,13 @@ def load_result(path: str | Path) -> RunResult:
                 newly_free=newly_free,
                 first_iteration=int(meta.get("first_iteration", 0)),
                 planning_cell_m=float(meta.get("planning_cell_m", 0.0)),
+                elevated_cells=(
+                    np.asarray(data["elevated_cells"], dtype=np.int8)
+                    if "elevated_cells" in data
+                    else None
+                ),
+                build_times_s=[float(v) for v in meta.get("build_times_s", [])],
+                solve_times_s=[float(v) for v in meta.get("solve_times_s", [])],
             )
     except (OSError, KeyError, ValueError, TypeError, EOFError) as exc:
         raise ResultFileError(f"{path} is not a readable tandem run result: {exc}") from exc

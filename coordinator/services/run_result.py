@@ -59,3 +59,6 @@ class RunResult:
     #: The fused elevated layer (-1 unknown, 0 no surface, 50 detected, 100 mapped), or None
     #: in a result that did not record it.
     elevated_cells: npt.NDArray[np.int8] | None = None
+    #: The allocator's model build and solve time per iteration (the IP's; 0 for a greedy).
+    build_times_s: list[float] = field(default_factory=list)
+    solve_times_s: list[float] = field(default_factory=list)

@@ -10,7 +10,7 @@ import numpy.typing as npt
 
 from coordinator.services.exploration import RunResult
 from gridmap.occupancy import OccupancyMap, reachable_free
-from protocol.grid import FREE
+from protocol.grid import FREE, OCCUPIED
 
 __all__ = ["FloorCoverage", "build_summary", "coverage_over_time", "floor_coverage"]
 
@@ -77,6 +77,17 @@ def _stats(values: list[float]) -> dict[str, float]:
     }
 
 
+def elevated_coverage(result: RunResult, surface: npt.NDArray[np.bool_]) -> float:
+    """Mapped share (elevated value SURFACE) of the elevated cells ``surface`` marks (the
+    truth's reachable surfaces); 1.0 when there is nothing to map."""
+    total = int(np.count_nonzero(surface))
+    if total == 0:
+        return 1.0
+    if result.elevated_cells is None:
+        return 0.0
+    return int(np.count_nonzero((result.elevated_cells == OCCUPIED) & surface)) / total
+
+
 def build_summary(
     result: RunResult,
     truth: OccupancyMap | None,
@@ -84,12 +95,25 @@ def build_summary(
     world: str,
     seed: int | None,
     allocator: str,
+    surface: npt.NDArray[np.bool_] | None = None,
 ) -> dict[str, Any]:
     """The summary.json document (field names are part of the interface).
 
     ``truth`` is the map coverage is measured against (the simulator's ground truth, or a
-    deployed coordinator's prior map); without one, ``coverage.floor`` is null.
+    deployed coordinator's prior map); without one, ``coverage.floor`` is null. ``surface``
+    marks the elevated cells to map (Dewan et al. 2013's area A; disjoint from the floor F);
+    ``coverage.elevated`` is null without it, and ``coverage.total`` is the mapped share of
+    F and A together.
     """
+    floor = None if truth is None else floor_coverage(result, truth)
+    elevated = None if surface is None else elevated_coverage(result, surface)
+    total: float | None = None
+    if truth is not None and surface is not None and floor is not None and elevated is not None:
+        starts = [r.start_xy for r in result.agents.values() if r.start_xy is not None]
+        floor_cells = FloorCoverage(truth, starts).total
+        surface_cells = int(np.count_nonzero(surface))
+        both = floor_cells + surface_cells
+        total = (floor * floor_cells + elevated * surface_cells) / both if both else 1.0
     agents = [
         {"id": r.agent_id, "kind": r.kind, "distance_m": round(r.distance_m, 6)}
         for r in result.agents.values()
@@ -102,14 +126,21 @@ def build_summary(
         "iterations": result.iterations,
         "total_distance_m": round(sum(r.distance_m for r in result.agents.values()), 6),
         "agents": agents,
-        "coverage": {"floor": None if truth is None else floor_coverage(result, truth)},
+        "coverage": {"floor": floor, "elevated": elevated, "total": total},
         "planning_cell_m": result.planning_cell_m,
         "mission_time_s": round(result.mission_times_s[-1], 6) if result.mission_times_s else None,
         "coverage_over_time": (
             None if truth is None or not result.newly_free else coverage_over_time(result, truth)
         ),
         "iteration_time_s": _stats(result.iteration_times_s),
-        "allocation_time_s": _stats(result.allocation_times_s),
+        # The allocator alone (the IP's model build + solve); planning_time_s is the whole
+        # of the coordinator's planning (frontiers, costs, utilities, allocation).
+        "allocation_time_s": _stats(
+            [b + s for b, s in zip(result.build_times_s, result.solve_times_s, strict=False)]
+        ),
+        "ip_build_time_s": _stats(result.build_times_s),
+        "ip_solve_time_s": _stats(result.solve_times_s),
+        "planning_time_s": _stats(result.allocation_times_s),
         "wall_time_s": result.wall_time_s,
         "rejected_messages": dict(result.rejected),
     }

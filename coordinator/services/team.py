@@ -48,6 +48,8 @@ class Order:
     goal_xy: tuple[float, float] = (0.0, 0.0)
     frontier_id: int = -1
     path_xy: npt.NDArray[np.float32] = field(default_factory=_NO_PATH.copy)
+    #: How far to drive this iteration (0: the agent's own horizon).
+    max_distance_m: float = 0.0
     #: The layer of a frontier goal ("floor" or "elevated"); None when the order is not for
     #: a frontier (hold, follow, recall, a watch place), so reaching it blacklists nothing.
     layer: str | None = None
@@ -59,6 +61,9 @@ def natural_key(agent_id: str) -> tuple[object, ...]:
 
 
 _HOLD = Order(role="explore", has_goal=False)
+#: An active or recalled MAV flies its whole path in one iteration: re-planned every few
+#: metres, two MAVs swapped one goal back and forth (seen in a run) and neither arrived.
+WHOLE_PATH_M = 1e6
 
 
 class MavTeam:
@@ -107,6 +112,8 @@ class MavTeam:
         robots: Sequence[RobotState],
         geometry: GridGeometry,
         cell_of: dict[str, tuple[int, int]],
+        *,
+        ugv_horizon_m: float,
     ) -> dict[str, Order]:
         """One order per robot (see the module docstring)."""
         rows = {r: i for i, r in enumerate(plan.problem.robot_ids)}
@@ -120,7 +127,7 @@ class MavTeam:
                 continue
             mav = robot.agent_id
             if plan.allocation.goal_of.get(mav) is not None:
-                out[mav] = self._goal_order(plan, mav, geometry, role="active")
+                out[mav] = self._goal_order(plan, mav, geometry, role="active", whole=True)
                 continue
             status = self.status.get(mav)
             ugv = plan.allocation.recall.get(mav) or (status.follows if status else None)
@@ -142,6 +149,7 @@ class MavTeam:
                     has_goal=True,
                     goal_xy=lead.goal_xy,
                     path_xy=np.ascontiguousarray(path, dtype=np.float32),
+                    max_distance_m=_length(join) + ugv_horizon_m,
                 )
             else:
                 out[mav] = _HOLD
@@ -149,7 +157,12 @@ class MavTeam:
 
     @staticmethod
     def _goal_order(
-        plan: IterationPlan, agent: str, geometry: GridGeometry, role: Role = "explore"
+        plan: IterationPlan,
+        agent: str,
+        geometry: GridGeometry,
+        role: Role = "explore",
+        *,
+        whole: bool = False,
     ) -> Order:
         index = plan.allocation.goal_of.get(agent)
         if index is None:
@@ -169,6 +182,7 @@ class MavTeam:
             frontier_id=goal.frontier_id,
             path_xy=path,
             layer=layer,
+            max_distance_m=WHOLE_PATH_M if whole else 0.0,
         )
 
 
@@ -181,4 +195,11 @@ def _cells_order(role: Role, cells: list[tuple[int, int]] | None, geometry: Grid
         has_goal=True,
         goal_xy=(float(path[-1, 0]), float(path[-1, 1])),
         path_xy=path,
+        max_distance_m=WHOLE_PATH_M,
     )
+
+
+def _length(path: npt.NDArray[np.float32]) -> float:
+    if len(path) < 2:
+        return 0.0
+    return float(np.hypot(*np.diff(path.astype(np.float64), axis=0).T).sum())

@@ -52,6 +52,6 @@ def save_figure(fig: Figure, path: Path, *, dpi: int = 150) -> Path:
 
     path.parent.mkdir(parents=True, exist_ok=True)
     fig.tight_layout()
-    fig.savefig(path, dpi=dpi)
+    fig.savefig(path, dpi=dpi, bbox_inches="tight")  # legends outside the axes stay whole
     plt.close(fig)
     return path

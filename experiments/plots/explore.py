@@ -10,10 +10,14 @@ import numpy as np
 from coordinator.services.exploration import RunResult
 from experiments.plots import agent_colour, new_figure, save_figure
 from protocol.grid import FREE, OCCUPIED
+from protocol.messages import DETECTED as _DETECTED
 
 __all__ = ["draw_map"]
 
 _UNKNOWN_GREY = 0.75
+#: Elevated surfaces mapped from above (tan) and detected by sonar only (light orange).
+_SURFACE_COLOUR = (0.82, 0.67, 0.45)
+_DETECTED_COLOUR = (1.0, 0.85, 0.6)
 #: Agents named in the legend; larger fleets get a "+N more" entry so the legend stays short.
 _MAX_LEGEND_AGENTS = 12
 
@@ -33,6 +37,13 @@ def draw_map(result: RunResult, summary: dict[str, Any], path: Path) -> Path:
     image[result.cells == OCCUPIED] = 0.0
     width_m, height_m = geo.width * geo.resolution_m, geo.height * geo.resolution_m
     extent = (geo.origin_x_m, geo.origin_x_m + width_m, geo.origin_y_m, geo.origin_y_m + height_m)
+    elevated = result.elevated_cells
+    shows_elevated = elevated is not None and bool((elevated >= _DETECTED).any())
+    if elevated is not None and shows_elevated:
+        # The elevated layer over the floor: surfaces mapped by the MAVs, and the ones their
+        # sonar found but nobody mapped yet (Dewan et al. 2013 §III-B).
+        image[elevated == OCCUPIED] = _SURFACE_COLOUR
+        image[elevated == _DETECTED] = _DETECTED_COLOUR
     fig, ax = new_figure(9.0, min(12.0, 7.0 * height_m / max(width_m, 1e-9) + 1.0))
     ax.imshow(image, origin="lower", extent=extent, interpolation="nearest")
     handles: list[Any] = [
@@ -40,6 +51,10 @@ def draw_map(result: RunResult, summary: dict[str, Any], path: Path) -> Path:
         Patch(facecolor="black", label="occupied"),
         Patch(facecolor=str(_UNKNOWN_GREY), label="unknown"),
     ]
+    if elevated is not None and shows_elevated:
+        handles.append(Patch(facecolor=_SURFACE_COLOUR, label="elevated: mapped"))
+        if bool((elevated == _DETECTED).any()):
+            handles.append(Patch(facecolor=_DETECTED_COLOUR, label="elevated: detected"))
     if result.frontier_cells.size:
         fx = geo.origin_x_m + (result.frontier_cells[:, 0] + 0.5) * geo.resolution_m
         fy = geo.origin_y_m + (result.frontier_cells[:, 1] + 0.5) * geo.resolution_m
@@ -50,9 +65,17 @@ def draw_map(result: RunResult, summary: dict[str, Any], path: Path) -> Path:
         colour = agent_colour(index)
         width = 1.0 + 3.0 * (count - 1 - index) / max(count - 1, 1)
         label = record.agent_id
+        flying = record.kind == "mav"
         line = np.concatenate(record.path) if record.path else np.zeros((0, 2))
         if line.size:
-            (drawn,) = ax.plot(line[:, 0], line[:, 1], lw=width, color=colour, label=label)
+            (drawn,) = ax.plot(
+                line[:, 0],
+                line[:, 1],
+                lw=1.2 if flying else width,
+                ls="--" if flying else "-",
+                color=colour,
+                label=f"{label} (MAV)" if flying else label,
+            )
             ax.plot(*line[-1], marker="s", ms=6, mec="k", color=colour, ls="")
             if index < _MAX_LEGEND_AGENTS:
                 handles.append(drawn)
@@ -71,10 +94,14 @@ def draw_map(result: RunResult, summary: dict[str, Any], path: Path) -> Path:
     )
     ax.set_xlabel("x [m]")
     ax.set_ylabel("y [m]")
-    ax.set_title(
+    coverage = summary["coverage"]
+    title = (
         f"{summary['world']}: {summary['iterations']} iterations, "
-        f"{summary['total_distance_m']:.1f} m, floor coverage {summary['coverage']['floor']:.1%}"
+        f"{summary['total_distance_m']:.1f} m, floor coverage {coverage['floor']:.1%}"
     )
+    if coverage.get("elevated") is not None:
+        title += f", elevated {coverage['elevated']:.1%}"
+    ax.set_title(title)
     ax.legend(handles=handles, loc="upper left", bbox_to_anchor=(1.01, 1.0), fontsize=8)
     return save_figure(fig, path, dpi=110)
 

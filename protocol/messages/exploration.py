@@ -30,6 +30,9 @@ class Assignment:
     coordinator's map broadcast the plan was made on, so the agent plans on the same map.
     ``path_xy`` is the (n, 2) polyline the coordinator planned to the goal (the vertices of
     its fine-cell path, from the robot's start cell); empty: the agent plans its own path.
+    ``max_distance_m`` is how far to drive along it this iteration (0: the agent's own
+    horizon): the coordinator sends an active MAV its whole flight, and a MAV following its
+    UGV the UGV's horizon plus the way to it.
     """
 
     iteration: int
@@ -42,6 +45,7 @@ class Assignment:
     map_seq: int = -1
     frontier_id: int = -1
     role: str = "explore"
+    max_distance_m: float = 0.0
     path_xy: npt.NDArray[np.float32] = field(
         default_factory=lambda: np.zeros((0, 2), dtype=np.float32)
     )
@@ -55,6 +59,7 @@ class Assignment:
         for name in ("goal_x_m", "goal_y_m", "goal_z_m"):
             finite(name, getattr(self, name))
         non_negative("expires_s", self.expires_s)
+        non_negative("max_distance_m", self.max_distance_m)
         if self.map_seq < -1 or self.frontier_id < -1:
             raise FieldError("map_seq and frontier_id must be >= -1 (-1: none)")
         if not self.role:
@@ -85,6 +90,7 @@ _ASSIGNMENT_SCALARS: Final = (
     "map_seq",
     "frontier_id",
     "role",
+    "max_distance_m",
 )
 
 

@@ -21,6 +21,7 @@ from sims.world_file import is_world_file, load_world_file, parse_world
 
 __all__ = [
     "DEFAULT_WORLD",
+    "DEMO_WORLD",
     "WORLD_FILE",
     "elevated_world_names",
     "load_elevated_world",
@@ -29,6 +30,8 @@ __all__ = [
 ]
 
 DEFAULT_WORLD = "room_with_corner"
+#: The quick start's world: ``room_with_corner`` furnished with desks, for UGVs and MAVs.
+DEMO_WORLD = "office_desks"
 #: The file name that makes a built-in world's folder a world with an elevated layer.
 WORLD_FILE = "world.yaml"
 

@@ -64,7 +64,8 @@ def test_no_known_map_no_coverage(world: str) -> None:
     """A deployed coordinator without a prior map reports coverage as null."""
     result = run_in_process(ExploreScenario(world=world, ugvs=1, seed=0, max_iterations=2))
     summary = build_summary(result, None, world=world, seed=None, allocator="nearest")
-    assert summary["coverage"] == {"floor": None} and summary["coverage_over_time"] is None
+    assert summary["coverage"] == {"floor": None, "elevated": None, "total": None}
+    assert summary["coverage_over_time"] is None
     assert Path(world).is_file()
 
 
@@ -74,3 +75,25 @@ def test_summary_names_the_planning_cell(world: str) -> None:
     assert here["planning_cell_m"] == there["planning_cell_m"]
     cell = here["planning_cell_m"]
     assert isinstance(cell, float) and cell >= 0.1  # at least the map's 0.1 m resolution
+
+
+def test_elevated_and_total_coverage_count_both_layers(world: str) -> None:
+    """coverage.elevated is the mapped share of the surface cells given; total weighs the
+    floor and the elevated layer by their cell counts; nothing to map counts as done."""
+    import numpy as np
+
+    from coordinator.services.summary import elevated_coverage
+    from gridmap.map_server import load_map
+
+    result = run_in_process(ExploreScenario(world=world, ugvs=1, seed=0, max_iterations=2))
+    truth = load_map(world)
+    surface = np.zeros(result.cells.shape, dtype=bool)
+    surface[0, :4] = True
+    result.elevated_cells = np.full(result.cells.shape, -1, dtype=np.int8)
+    result.elevated_cells[0, :1] = 100
+    result.elevated_cells[0, 1:2] = 50  # detected, not mapped: not covered
+    assert elevated_coverage(result, surface) == 0.25
+    assert elevated_coverage(result, np.zeros_like(surface)) == 1.0
+    summary = build_summary(result, truth, world=world, seed=0, allocator="ip", surface=surface)
+    floor, elevated, total = (summary["coverage"][k] for k in ("floor", "elevated", "total"))
+    assert elevated == 0.25 and min(floor, elevated) <= total <= max(floor, elevated)
