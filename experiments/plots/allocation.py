@@ -121,24 +121,29 @@ def plot_time(rows: Sequence[RunRow], path: Path) -> Path:
 
 
 def plot_time_vs_frontiers(iterations: Sequence[IterationRow], path: Path) -> Path:
-    """Fig. 4(g): allocator time per iteration against that iteration's floor frontiers
-    (dots per iteration, line: median per frontier count), one colour per allocator."""
-    fig, ax = new_figure(6.4, 4.4)
+    """Fig. 4(g): allocator time per iteration against that iteration's floor frontiers, one
+    panel per number of agents (dots: iterations of every world and seed; line: median per
+    frontier count), one colour per allocator."""
+    counts = sorted({r.agents for r in iterations})
+    fig, axes = _panels(len(counts), 4.0)
     allocators = list(dict.fromkeys(r.allocator for r in iterations))
-    for i, allocator in enumerate(allocators):
-        sel = [r for r in iterations if r.allocator == allocator]
-        colour = _colour(allocator, i)
-        xs = [r.frontiers for r in sel]
-        ys = [max(r.allocation_time_s, 1e-6) for r in sel]
-        ax.scatter(xs, ys, s=6, alpha=0.3, color=colour)
-        counts = sorted(set(xs))
-        med = [statistics.median(y for x, y in zip(xs, ys, strict=True) if x == c) for c in counts]
-        ax.plot(counts, med, "-", color=colour, label=f"{allocator} (median)")
-    ax.set_yscale("log")
-    ax.set_xlabel("floor frontiers in the iteration")
-    ax.set_ylabel("allocator time (build + solve) [s]")
-    ax.set_title("time per iteration vs frontiers (all worlds and agent counts)")
-    ax.legend(fontsize=8)
+    for ax, agents in zip(axes, counts, strict=True):
+        for i, allocator in enumerate(allocators):
+            sel = [r for r in iterations if r.allocator == allocator and r.agents == agents]
+            if not sel:
+                continue
+            colour = _colour(allocator, i)
+            xs = [r.frontiers for r in sel]
+            ys = [max(r.allocation_time_s, 1e-6) for r in sel]
+            ax.scatter(xs, ys, s=6, alpha=0.3, color=colour)
+            fs = sorted(set(xs))
+            med = [statistics.median(y for x, y in zip(xs, ys, strict=True) if x == f) for f in fs]
+            ax.plot(fs, med, "-", color=colour, label=f"{allocator} (median)")
+        ax.set_yscale("log")
+        ax.set_xlabel("floor frontiers in the iteration")
+        ax.set_ylabel("allocator time (build + solve) [s]")
+        ax.set_title(f"{agents} agents")
+        ax.legend(fontsize=7)
     return save_figure(fig, path, dpi=100)
 
 
