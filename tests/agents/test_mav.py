@@ -49,6 +49,7 @@ class _Flyer:
     def __init__(self) -> None:
         self.xy = START
         self.paths: list[list[tuple[float, float]]] = []
+        self.limits: list[float] = []
 
     def pose(self) -> VehiclePose:
         return VehiclePose(x_m=self.xy[0], y_m=self.xy[1], yaw_rad=0.0, t_s=0.0)
@@ -57,6 +58,7 @@ class _Flyer:
         self, path_xy: Sequence[tuple[float, float]], *, max_distance_m: float
     ) -> list[VehiclePose]:
         self.paths.append(list(path_xy))
+        self.limits.append(max_distance_m)
         self.xy = path_xy[-1]
         return [VehiclePose(x_m=self.xy[0], y_m=self.xy[1], yaw_rad=0.0, t_s=1.0, travelled_m=3.5)]
 
@@ -127,7 +129,11 @@ def _coord(layer: str, cells: dict[int, int], *, seq: int = 0, snapshot: bool = 
 
 
 def _order(
-    path: Sequence[tuple[float, float]], *, role: str = "active", map_seq: int = 0
+    path: Sequence[tuple[float, float]],
+    *,
+    role: str = "active",
+    map_seq: int = 0,
+    max_distance_m: float = 0.0,
 ) -> Assignment:
     return Assignment(
         iteration=0,
@@ -137,6 +143,7 @@ def _order(
         goal_y_m=path[-1][1],
         map_seq=map_seq,
         role=role,
+        max_distance_m=max_distance_m,
         path_xy=np.array(path, dtype=np.float32),
     )
 
@@ -317,3 +324,15 @@ def test_a_bad_mav_config_is_refused(kind: str, altitude_m: float, message: str)
             planner=_Planner(),
             altitude_m=altitude_m,
         )
+
+
+def test_the_mav_flies_as_far_as_the_order_says() -> None:
+    """An order's max_distance_m (an active MAV's whole flight) bounds the drive; 0 means the
+    agent's own horizon."""
+    port = FakePort()
+    agent = _mav(port)
+    port.deliver(COORD_MAP, codec.encode(_coord("floor", {})))
+    agent.loop.drain()
+    agent._execute(_order(ROW2, max_distance_m=42.0), [START, *ROW2])
+    agent._execute(_order(ROW2), [ROW2[-1], *ROW2])
+    assert agent.vehicle.limits == [42.0, agent.config.horizon_m]  # type: ignore[attr-defined]

@@ -63,7 +63,7 @@ def test_mavs_are_started_paired_with_their_ugvs() -> None:
     assert expect[expect.index("--expect") + 1] == "5"
     config = _coordinator_config(scenario)
     assert config.expected_agents == 5
-    assert (config.team.mav_radius_m, config.team.ugv_sensor_range_m) == (0.15, 8.0)
+    assert (config.team.mav_radius_m, config.team.ugv_horizon_m) == (0.15, 4.0)
 
 
 def test_without_mavs_the_command_lines_are_todays() -> None:
