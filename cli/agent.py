@@ -68,6 +68,7 @@ def build_parser() -> argparse.ArgumentParser:
     """The command line of ``tandem-agent``."""
     from sims.furnish import FurnishConfig
     from sims.simulated import SimVehicleSpec
+    from sims.worlds import elevated_world_names
 
     sim = SimVehicleSpec()
     furnish = FurnishConfig()
@@ -85,7 +86,8 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument(
         "--world",
         default=DEFAULT_WORLD,
-        help="built-in world name, map_server YAML or world file (see --list-worlds)",
+        help=f"built-in world (with desks: {', '.join(elevated_world_names())}; floor-only: "
+        "--list-worlds), map_server YAML or world file",
     )
     parser.add_argument(
         "--furnish",
