@@ -84,7 +84,7 @@ def _register_explore(subparsers: argparse._SubParsersAction[argparse.ArgumentPa
         "explore",
         help="UGVs and MAVs explore a world",
         description=(
-            "A simulated fleet of UGVs (the floor) and MAVs (surfaces above it: desks, "
+            "A simulated fleet of UGVs (the floor) and MAVs (surfaces above it: desks,\n"
             "tables) explores a world; writes summary.json and map.png."
         ),
         formatter_class=HelpFormatter,
@@ -97,10 +97,10 @@ def _register_explore(subparsers: argparse._SubParsersAction[argparse.ArgumentPa
     parser.add_argument("--ugv", type=int, default=defaults.ugvs, help="number of UGVs")
     parser.add_argument(
         "--mav",
-        type=int,
-        default=None,
-        help=f"number of MAVs, each starting with and following a UGV (default: {DEMO_MAVS} "
-        "on a world with desks or with --furnish, else 0)",
+        type=_mav_count,
+        default="auto",
+        help=f"number of MAVs, each starting with and following a UGV; auto: {DEMO_MAVS} on "
+        "a world with desks or with --furnish, else 0",
     )
     parser.add_argument(
         "--furnish",
@@ -170,6 +170,18 @@ def _register_explore(subparsers: argparse._SubParsersAction[argparse.ArgumentPa
     parser.set_defaults(func=_run_explore, parser=parser)
 
 
+def _mav_count(text: str) -> int | str:
+    """``--mav``: a count, or ``auto``."""
+    if text == "auto":
+        return text
+    try:
+        return int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(
+            f"expected a number of MAVs or auto, got {text!r}"
+        ) from None
+
+
 def _scenario(args: argparse.Namespace, argv: Sequence[str]) -> ExploreScenario:
     """The scenario: the --config file (if any), then every flag given explicitly."""
     if args.config is None:
@@ -177,10 +189,10 @@ def _scenario(args: argparse.Namespace, argv: Sequence[str]) -> ExploreScenario:
     else:
         base = ExploreScenario.from_file(args.config)
     changes = overrides(args, argv, args.parser, _SCENARIO_FLAGS)
-    if changes.get("mavs", 0) is None:
+    if changes.get("mavs") == "auto":
         del changes["mavs"]
     scenario = dataclasses.replace(base, **changes)
-    if args.mav is None and args.config is None:
+    if args.mav == "auto" and args.config is None:
         from sims.fleet import scenario_world
 
         furnished = scenario.furnish > 0 or bool(scenario_world(scenario).regions)

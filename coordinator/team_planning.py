@@ -137,10 +137,10 @@ def air_map(floor: npt.NDArray[np.int8], elevated: npt.NDArray[np.int8]) -> npt.
 
 
 def walls(floor: npt.NDArray[np.int8], elevated: npt.NDArray[np.int8]) -> npt.NDArray[np.bool_]:
-    """Cells that block sight and flight: occupied on the floor and not an elevated surface."""
-    blocked: npt.NDArray[np.bool_] = (np.asarray(floor) == OCCUPIED) & (
-        np.asarray(elevated) < DETECTED
-    )
+    """Cells that block a UGV's sight of a MAV: occupied or unknown on the floor, unless an
+    elevated surface (a MAV flies above desks). Unknown blocks because it may hide a wall:
+    a watcher the program counts on must really see the MAV."""
+    blocked: npt.NDArray[np.bool_] = (np.asarray(floor) != FREE) & (np.asarray(elevated) < DETECTED)
     return blocked
 
 

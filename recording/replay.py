@@ -1,7 +1,9 @@
 """Replaying a recording: its raw bus messages republished on their keys, in order.
 
 Messages go out in receive-time order, paced by the recorded gaps divided by ``speed``
-(``inf``: no waiting), each with the QoS its original publisher used. ``fleet`` moves them
+(``inf``: no waiting), each with the QoS its original publisher used, except that poses are
+sent reliably (a live pose may be dropped under congestion, latest wins; a replay that is
+asked for every message delivers every one, however fast it runs). ``fleet`` moves them
 onto another fleet's keys, so a replay does not mix with a live fleet of the same name. A
 put made before Zenoh knows a remote subscriber is dropped, so every key's publisher is
 declared first and the replay waits (up to ``wait_s``) until a subscriber matches one of
@@ -100,7 +102,8 @@ def replay(
         key = retarget(message.key, fleet)
         publisher = publishers.get(key)
         if publisher is None:
-            publisher = bus.publisher(key, qos_of_key(key))
+            qos = qos_of_key(key)
+            publisher = bus.publisher(key, "bulk" if qos == "pose" else qos)
             publishers[key] = publisher
         plan.append((message, publisher))
     matched = wait_until(

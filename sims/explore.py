@@ -20,6 +20,7 @@ import numpy.typing as npt
 from coordinator.services.exploration import IterationInfo, RunResult
 from coordinator.services.summary import FloorCoverage, build_summary
 from gridmap.occupancy import OccupancyMap
+from sims.errors import SimError
 from sims.fleet import (
     ExploreScenario,
     resolve_starts,
@@ -72,6 +73,13 @@ def explore(
         GridMapError: the map cannot be read.
     """
     world = scenario_world(scenario)
+    if scenario.mavs and world.regions:
+        tallest = max(region.height_m for region in world.regions)
+        if scenario.mav_altitude_m <= tallest:
+            raise SimError(
+                f"mav_altitude_m {scenario.mav_altitude_m} is not above the tallest elevated "
+                f"region of {world.name} ({tallest:.2f} m): the MAVs must fly higher"
+            )
     truth = world.ugv_occupancy()
     surface = world.reachable_surface(resolve_starts(scenario, truth)) if world.regions else None
     if processes:

@@ -276,6 +276,9 @@ class ExplorationCoordinator:
 
     def _wait_for_fleet(self, stopped: Callable[[], bool]) -> None:
         expected = self.config.expected_agents
+        log.info(
+            "waiting up to %.0f s for %d agent(s) to join", self.config.join_timeout_s, expected
+        )
         joined = self.loop.pump(
             lambda: (
                 len(self._live()) >= expected

@@ -118,10 +118,13 @@ class MavTeam:
         """One order per robot (see the module docstring)."""
         rows = {r: i for i, r in enumerate(plan.problem.robot_ids)}
         out: dict[str, Order] = {}
+        watchers = set(plan.allocation.watcher_of.values())
         for robot in robots:
             if robot.kind == "mav":
                 continue
-            out[robot.agent_id] = self._goal_order(plan, robot.agent_id, geometry)
+            # A UGV that watches a MAV from its goal must be there when the MAV arrives.
+            whole = robot.agent_id in watchers
+            out[robot.agent_id] = self._goal_order(plan, robot.agent_id, geometry, whole=whole)
         for robot in robots:
             if robot.kind != "mav":
                 continue

@@ -32,7 +32,7 @@ def test_sigint_ends_explore_with_a_partial_summary(tmp_path: Path) -> None:
         stdout=subprocess.PIPE,
         stderr=subprocess.PIPE,
     )
-    time.sleep(6.0)
+    time.sleep(10.0)  # started and iterating even on a loaded machine (the run takes ~20 s)
     assert proc.poll() is None, "the run ended before the signal could test anything"
     proc.send_signal(signal.SIGINT)
     _, err = proc.communicate(timeout=60)
@@ -41,6 +41,25 @@ def test_sigint_ends_explore_with_a_partial_summary(tmp_path: Path) -> None:
     assert summary["completed"] is False and summary["stopped"] == "signal"
     assert (out / "map.png").is_file()
     assert b"Traceback" not in err
+
+
+def _await_line(proc: subprocess.Popen[bytes], marker: bytes, *, timeout_s: float) -> bytes:
+    """Read the process's stderr until a line holding ``marker`` (what it printed so far)."""
+    import selectors
+
+    assert proc.stderr is not None
+    seen = b""
+    deadline = time.monotonic() + timeout_s
+    with selectors.DefaultSelector() as selector:
+        selector.register(proc.stderr, selectors.EVENT_READ)
+        while marker not in seen:
+            left = deadline - time.monotonic()
+            assert left > 0, f"no {marker!r} on stderr within {timeout_s} s: {seen!r}"
+            if selector.select(left):
+                chunk = os.read(proc.stderr.fileno(), 4096)
+                assert chunk, f"stderr closed before {marker!r}: {seen!r}"
+                seen += chunk
+    return seen
 
 
 def _children(pid: int) -> list[int]:
@@ -131,7 +150,7 @@ def test_a_process_waiting_for_its_fleet_stops_on_sigint(command: str, tmp_path:
         stdout=subprocess.PIPE,
         stderr=subprocess.PIPE,
     )
-    time.sleep(3.0)  # imports done, now waiting
+    _await_line(proc, b"waiting", timeout_s=60.0)  # imports done, signal handlers set
     assert proc.poll() is None
     sent = time.monotonic()
     proc.send_signal(signal.SIGINT)

@@ -65,7 +65,7 @@ def test_replay_waits_the_recorded_gaps_divided_by_speed(tmp_path: Path) -> None
     assert bus.sent == messages
     assert sum(clock.waits) == pytest.approx((len(messages) - 1) * 1e-3 / 4)
     assert result.published == len(messages) and not result.stopped
-    assert bus.qos["tandem/f/agent/ugv1/pose"] == "pose"
+    assert bus.qos["tandem/f/agent/ugv1/pose"] == "bulk"  # reliable: a replay drops nothing
     assert bus.qos["tandem/f/agent/ugv1/map"] == "map"
     assert bus.qos["tandem/f/coord/status"] == "control"
 
