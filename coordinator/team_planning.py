@@ -54,6 +54,9 @@ from protocol.messages import DETECTED
 __all__ = ["TeamConfig", "TeamPlanner", "air_map", "floor_utility", "mav_frontier_goals"]
 
 SURFACE = 100
+#: Frontier ids of pocket goals start here (:func:`pocket_goals`); their utility is the
+#: pocket's size, since none of its cells is a known surface yet.
+POCKET_ID = 2_000_000
 #: The goal utilities :class:`TeamConfig` offers.
 UTILITIES = ("cells", "uniform")
 
@@ -78,6 +81,8 @@ class TeamConfig:
             ``"uniform"`` (V = 1 for every goal: only distance matters).
         mav_blacklist_radius_m: a MAV goal reached (or found unreachable) that is still a
             frontier bans goals this close (smaller than the floor's: a footprint is small).
+        max_pocket_m2: the largest enclosed unknown pocket of the floor map a MAV is sent to
+            look at (:func:`pocket_goals`); ``pocket_reach_m``: how far from it it may hover.
     """
 
     mav_radius_m: float = 0.15
@@ -91,6 +96,8 @@ class TeamConfig:
     ugv_horizon_m: float = 5.0
     utility: str = "cells"
     mav_blacklist_radius_m: float = 0.2
+    max_pocket_m2: float = 4.0
+    pocket_reach_m: float = 1.5
 
     def __post_init__(self) -> None:
         for name in (
@@ -100,6 +107,8 @@ class TeamConfig:
             "footprint_m",
             "min_separation_m",
             "mav_blacklist_radius_m",
+            "max_pocket_m2",
+            "pocket_reach_m",
         ):
             value = getattr(self, name)
             if not (math.isfinite(value) and value >= 0):
@@ -220,6 +229,60 @@ def mav_frontier_goals(
                 if len(goals) >= max_goals:
                     return goals
     return goals
+
+
+def pocket_goals(
+    floor: npt.NDArray[np.int8],
+    elevated: npt.NDArray[np.int8],
+    geometry: GridGeometry,
+    *,
+    max_area_m2: float,
+) -> list[Goal]:
+    """Passive MAV goals at enclosed pockets of the floor map: connected unknown cells, not
+    seen from above, walled in (no free floor cell next to them), off the map's border and at
+    most ``max_area_m2`` large (largest first). A desk looks exactly like this to a UGV's
+    laser: an occupied outline around an inside it cannot see. Dewan et al. 2013 leave the
+    detection of elevated regions to the MAVs' sonar (§III-B); without pockets, a desk that
+    only a UGV without a MAV passed was never mapped (seen in runs). A pillar's pocket goes
+    too: the depth sensor then sees no surface there."""
+    ground, grid = np.asarray(floor), np.asarray(elevated)
+    hidden = (ground == UNKNOWN) & (grid == UNKNOWN)
+    if not hidden.any():
+        return []
+    eight = np.ones((3, 3), dtype=bool)
+    labels, count = ndimage.label(hidden, structure=eight)
+    max_cells = max_area_m2 / geometry.resolution_m**2
+    sizes = np.bincount(labels.ravel(), minlength=count + 1)
+    border = set(
+        np.unique(np.concatenate([labels[0], labels[-1], labels[:, 0], labels[:, -1]])).tolist()
+    )
+    # A pocket next to a free floor cell is an unexplored area, not a desk's inside.
+    near_free = ndimage.grey_dilation(labels, footprint=eight)[ground == FREE]
+    open_to_floor = set(np.unique(near_free).tolist())
+    goals: list[Goal] = []
+    for group in (np.argsort(-sizes[1:], kind="stable") + 1).tolist():
+        if sizes[group] > max_cells or group in border or group in open_to_floor:
+            continue
+        iy, ix = np.nonzero(labels == group)
+        k = int(np.argmin((ix - ix.mean()) ** 2 + (iy - iy.mean()) ** 2))
+        cell = (int(ix[k]), int(iy[k]))
+        goals.append(
+            Goal(
+                frontier_id=POCKET_ID + group,
+                cell=cell,
+                xy_m=geometry.cell_to_world(*cell),
+                kind="mav_passive",
+            )
+        )
+    return goals
+
+
+def pocket_sizes(floor: npt.NDArray[np.int8], elevated: npt.NDArray[np.int8]) -> dict[int, int]:
+    """Cells of each hidden pocket by its goals' frontier id (see :func:`pocket_goals`)."""
+    hidden = (np.asarray(floor) == UNKNOWN) & (np.asarray(elevated) == UNKNOWN)
+    labels, count = ndimage.label(hidden, structure=np.ones((3, 3), dtype=bool))
+    sizes = np.bincount(labels.ravel(), minlength=count + 1)
+    return {POCKET_ID + g: int(sizes[g]) for g in range(1, count + 1)}
 
 
 def floor_utility(
@@ -413,7 +476,15 @@ class TeamPlanner:
                     first_id=1_000_000,
                 ),
                 mav_blacklist_xy,
+                reach_m=team.footprint_m,
             )
+            room = team.max_mav_goals - len(mav_goals)
+            if room > 0:
+                mav_goals += self._hover_cells(
+                    pocket_goals(floor, elevated, geo, max_area_m2=team.max_pocket_m2)[:room],
+                    mav_blacklist_xy,
+                    reach_m=team.pocket_reach_m,
+                )
             watch = _watch_goals(floor, geo, mav_goals, self.config.robot_radius_m)
         base = self.floor.plan(
             floor, ugvs, allocator=_CostOnly(), blacklist_xy=blacklist_xy, extra_goals=watch
@@ -448,6 +519,10 @@ class TeamPlanner:
                 ),
             ]
         )
+        pockets = pocket_sizes(floor, elevated)
+        for j, goal in enumerate(goals):
+            if goal.frontier_id >= POCKET_ID:
+                utility[j] = max(utility[j], float(pockets.get(goal.frontier_id, 0)))
         if team.utility == "uniform":
             utility = np.ones(len(goals))
         utility[n_floor:n_ug] = 0.0  # a watch place is worth only the MAV goal it enables
@@ -477,15 +552,16 @@ class TeamPlanner:
         )
 
     def _hover_cells(
-        self, goals: list[Goal], blacklist_xy: Sequence[tuple[float, float]]
+        self, goals: list[Goal], blacklist_xy: Sequence[tuple[float, float]], *, reach_m: float
     ) -> list[Goal]:
         """MAV goals moved to the nearest cell a MAV may hover over (its radius clear of
-        walls) within the depth footprint, which still covers the frontier cell; goals with
-        none, or near a blacklisted place, are dropped; one goal per hover cell."""
+        walls) within ``reach_m`` (the depth footprint for a frontier, so it still covers
+        the frontier cell); goals with none, or near a blacklisted place, are dropped; one
+        goal per hover cell."""
         out: list[Goal] = []
         seen: set[tuple[int, int]] = set()
         for goal in goals:
-            cell = self.air.nearest_passable(goal.cell, max_distance_m=self.team.footprint_m)
+            cell = self.air.nearest_passable(goal.cell, max_distance_m=reach_m)
             if cell is None or cell in seen:
                 continue
             seen.add(cell)

@@ -381,7 +381,12 @@ class ExplorationCoordinator:
                 frontier_id=order.frontier_id,
                 role=order.role,
                 max_distance_m=order.max_distance_m,
-                path_xy=order.path_xy if order.has_goal else np.zeros((0, 2), dtype=np.float32),
+                # One point is no path (the robot is at its goal cell): it plans its own.
+                path_xy=(
+                    order.path_xy
+                    if order.has_goal and len(order.path_xy) >= 2
+                    else np.zeros((0, 2), dtype=np.float32)
+                ),
             )
             self._orders[record.agent_id] = (assignment, self.clock())
             key = keys.agent_key(self.config.fleet, record.agent_id, "assign")
@@ -456,8 +461,8 @@ class ExplorationCoordinator:
                 # Goals are reachable but no allotment is feasible (a MAV goal no UGV can
                 # watch, Eq. 7): nothing would ever change, so the run is as done as it gets.
                 log.warning(
-                    "iteration %d: %d goals reachable but none can be allotted under the "
-                    "constraints (e.g. no UGV can watch a MAV there): ending the run",
+                    "iteration %d: ending the run: %d goals are left that no allotment can "
+                    "take (a MAV goal that no UGV can watch, Eq. 7)",
                     self._iteration,
                     int(np.isfinite(plan.problem.costs_m).any(axis=0).sum()),
                 )

@@ -142,7 +142,7 @@ class MavTeam:
                 out[mav] = _cells_order("recall", to_ugv, geometry)
             elif status is not None and status.state == "passive":
                 lead = out.get(ugv, _HOLD)
-                if not lead.has_goal or to_ugv is None:
+                if not lead.has_goal or to_ugv is None or len(lead.path_xy) < 2:
                     out[mav] = _HOLD
                     continue
                 join = cell_path_polyline(to_ugv, geometry)

@@ -127,3 +127,25 @@ def test_pairing_is_natural_order_and_survives_a_lost_ugv() -> None:
     }
     status = team.pair([r for r in robots if r.agent_id != "ugv1"])
     assert status["mav1"].follows == "ugv2" and status["mav3"].follows == "ugv2"
+
+
+def test_pockets_are_walled_in_unknown_regions_only() -> None:
+    """A desk as a laser sees it (occupied outline, unknown inside) is a pocket goal worth
+    its inside; unknown floor open to free floor, the map's unknown border and a pocket too
+    large are not; a pocket seen from above is done."""
+    from coordinator.team_planning import pocket_goals, pocket_sizes
+
+    floor = np.full((GEO.height, GEO.width), FREE, dtype=np.int8)
+    floor[[0, -1], :] = UNKNOWN  # outside the building: touches the border
+    floor[5:10, 5:12] = OCCUPIED
+    floor[6:9, 6:11] = UNKNOWN  # the desk's inside: 15 cells
+    floor[12:16, 25:35] = UNKNOWN  # unexplored floor, next to free cells
+    elevated = np.full_like(floor, UNKNOWN)
+    goals = pocket_goals(floor, elevated, GEO, max_area_m2=1.0)
+    assert [g.kind for g in goals] == ["mav_passive"]
+    (goal,) = goals
+    assert 6 <= goal.cell[1] <= 8 and 6 <= goal.cell[0] <= 10
+    assert pocket_sizes(floor, elevated)[goal.frontier_id] == 15
+    assert pocket_goals(floor, elevated, GEO, max_area_m2=0.1) == []
+    elevated[6:9, 6:11] = 100
+    assert pocket_goals(floor, elevated, GEO, max_area_m2=1.0) == []
