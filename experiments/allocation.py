@@ -23,6 +23,7 @@ from __future__ import annotations
 import logging
 import multiprocessing
 import os
+import traceback
 from collections.abc import Callable, Iterator, Sequence
 from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wait
 from contextlib import contextmanager
@@ -30,11 +31,8 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from coordinator.allocation import ALLOCATORS, Allocator, IncrementalAllocator, IpAllocator
-from coordinator.errors import CoordinatorError
 from coordinator.services.exploration import IterationInfo
 from experiments.errors import ExperimentError
-from gridmap.errors import GridMapError
-from sims.errors import SimError
 from sims.explore import ExploreRun
 from sims.fleet import ExploreScenario, resolve_starts, run_in_process, scenario_world
 from sims.worlds import elevated_world_names, world_names
@@ -336,6 +334,13 @@ def _failed(spec: RunSpec, error: str, warnings: int) -> RunRow:
     )
 
 
+def _describe(exc: BaseException) -> str:
+    """``Type: message (at file:line in function)`` of the innermost frame that raised."""
+    frames = traceback.extract_tb(exc.__traceback__)
+    where = f" (at {Path(frames[-1].filename).name}:{frames[-1].lineno} in {frames[-1].name})"
+    return f"{type(exc).__name__}: {exc}{where if frames else ''}"
+
+
 def _stopped(completed: bool, iterations: int, max_iterations: int) -> str:
     if completed:
         return ""
@@ -351,9 +356,12 @@ def run_one(spec: RunSpec) -> RunOutcome:
     try:
         with _registered(spec.allocator):
             run, infos = _explore(spec.scenario())
-    except (SimError, CoordinatorError, GridMapError) as exc:
-        failed = _failed(spec, f"{type(exc).__name__}: {exc}", counter.count)
-        log.warning("%s: run failed: %s", spec, exc)
+    except Exception as exc:  # any failure of one run is that run's result
+        # A sweep is hours of runs: a run that fails (a bad world, a fleet that did not
+        # start, or a bug the run uncovers) becomes a row saying what failed where, and the
+        # sweep goes on; the caller's report lists failed rows.
+        failed = _failed(spec, _describe(exc), counter.count)
+        log.warning("%s: run failed", spec, exc_info=True)
         return RunOutcome(row=failed, iterations=())
     finally:
         root.removeHandler(counter)

@@ -165,3 +165,11 @@ def test_parse_counts_rejects_an_empty_range() -> None:
     """parse_counts says which range is empty and how to write it."""
     with pytest.raises(ExperimentError, match=r"give the smaller number first \(2\.\.8\)"):
         parse_counts("8..2", "--ugv")
+
+
+def test_a_failed_run_is_a_row() -> None:
+    """A run that raises becomes a row with stopped "error" and the reason, not a crash."""
+    row = run_one(RunSpec(world="atlantis", ugvs=1, mavs=0, allocator="ip", seed=0)).row
+    assert (row.stopped, row.completed, row.iterations) == ("error", False, 0)
+    assert row.error.startswith("MapError: unknown world 'atlantis'")
+    assert "(at " in row.error
