@@ -419,7 +419,17 @@ class TeamPlanner:
         self.config = config
         self.team = team or TeamConfig()
         self.floor: IterationPlanner = make_planner(geometry, config)
-        self.air = CoarsePlanner(geometry, self.team.mav_radius_m, config.planning_cell_m)
+        self._air: CoarsePlanner | None = None
+
+    @property
+    def air(self) -> CoarsePlanner:
+        """The MAVs' planner on the air map, built at the first iteration with a MAV (its
+        grids cost about 16 bytes a cell: a UGV-only run does not pay for them)."""
+        if self._air is None:
+            self._air = CoarsePlanner(
+                self.geometry, self.team.mav_radius_m, self.config.planning_cell_m
+            )
+        return self._air
 
     @property
     def planning_cell_m(self) -> float:
