@@ -74,6 +74,8 @@ class NearestAllocator:
     """
 
     name = "nearest"
+    #: It ranks by distance alone: planners need not compute V(j) for it.
+    uses_utility = False
 
     def allocate(self, problem: AllocationProblem) -> Allocation:
         """Pick the row-wise minimum of the cost matrix over the goals of the robot's kind."""

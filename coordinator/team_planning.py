@@ -54,6 +54,8 @@ from protocol.messages import DETECTED
 __all__ = ["TeamConfig", "TeamPlanner", "air_map", "floor_utility", "mav_frontier_goals"]
 
 SURFACE = 100
+#: Distance between the samples of a utility ray.
+UTILITY_STEP_M = 0.1
 #: Frontier ids of pocket goals start here (:func:`pocket_goals`); their utility is the
 #: pocket's size, since none of its cells is a known surface yet.
 POCKET_ID = 2_000_000
@@ -299,9 +301,12 @@ def floor_utility(
     if not cells:
         return np.zeros(0)
     res = geometry.resolution_m
-    steps = max(1, int(range_m / res))
+    # Samples every UTILITY_STEP_M (or every cell on coarser maps): V only ranks goals, and
+    # at 0.03 m a sample per cell made the ray cast most of a building-scale iteration.
+    stride = max(1.0, UTILITY_STEP_M / res)
+    steps = max(1, int(range_m / (res * stride)))
     angles = np.linspace(0.0, 2 * math.pi, rays, endpoint=False)
-    t = np.arange(1, steps + 1, dtype=np.float64)
+    t = np.arange(1, steps + 1, dtype=np.float64) * stride
     origin = np.array(cells, dtype=np.float64) + 0.5  # (G, 2) in cells
     px = origin[:, 0, None, None] + np.cos(angles)[None, :, None] * t[None, None, :]
     py = origin[:, 1, None, None] + np.sin(angles)[None, :, None] * t[None, None, :]
@@ -312,8 +317,9 @@ def floor_utility(
     values[inside] = grid[iy[inside], ix[inside]]
     stopped = np.cumsum(values == OCCUPIED, axis=2) > 0
     seen_unknown = (values == UNKNOWN) & ~stopped
-    # Each sample stands for the area its ray sweeps there (ray spacing grows with range).
-    weight = (2 * math.pi * t / rays)[None, None, :]
+    # Each sample stands for the area its ray sweeps there (ray spacing grows with range),
+    # in cells: arc (2 pi t / rays) times the step (stride).
+    weight = (2 * math.pi * t / rays * stride)[None, None, :]
     return np.asarray((seen_unknown * weight).sum(axis=(1, 2)), dtype=np.float64)
 
 
@@ -513,28 +519,12 @@ class TeamPlanner:
             if mav_goals:
                 costs[n_u:, n_ug:] = fields.costs([g.cell for g in mav_goals])
         t2 = time.perf_counter()
-        utility = np.concatenate(
-            [
-                floor_utility(
-                    floor,
-                    geo,
-                    [g.cell for g in ugv_goals],
-                    range_m=team.ugv_sensor_range_m,
-                    rays=team.utility_rays,
-                ),
-                _footprint_utility(
-                    unmapped_surface(floor, elevated),
-                    [g.cell for g in mav_goals],
-                    max(1, round(team.footprint_m / geo.resolution_m)),
-                ),
-            ]
-        )
-        pockets = pocket_sizes(floor, elevated)
-        for j, goal in enumerate(goals):
-            if goal.frontier_id >= POCKET_ID:
-                utility[j] = max(utility[j], float(pockets.get(goal.frontier_id, 0)))
-        if team.utility == "uniform":
-            utility = np.ones(len(goals))
+        # An allocator that ignores V (nearest) is spared its cost (most of a building-scale
+        # iteration's planning: a ray cast per goal).
+        wants_v = getattr(allocator, "uses_utility", True) and team.utility != "uniform"
+        utility = np.ones(len(goals))
+        if wants_v:
+            utility = self._utility(floor, elevated, ugv_goals, mav_goals)
         utility[n_floor:n_ug] = 0.0  # a watch place is worth only the MAV goal it enables
         problem = self._problem(
             order, goals, costs, utility, floor=floor, elevated=elevated, mavs=mavs, fields=fields
@@ -578,6 +568,39 @@ class TeamPlanner:
             xy = self.geometry.cell_to_world(*cell)
             out.append(Goal(frontier_id=goal.frontier_id, cell=cell, xy_m=xy, kind=goal.kind))
         return _not_near(out, blacklist_xy, self.team.mav_blacklist_radius_m)
+
+    def _utility(
+        self,
+        floor: npt.NDArray[np.int8],
+        elevated: npt.NDArray[np.int8],
+        ugv_goals: list[Goal],
+        mav_goals: list[Goal],
+    ) -> npt.NDArray[np.float64]:
+        """V(j) for the floor goals (laser rays) then the MAV goals (footprint; a pocket is
+        worth its size)."""
+        team, geo = self.team, self.geometry
+        utility = np.concatenate(
+            [
+                floor_utility(
+                    floor,
+                    geo,
+                    [g.cell for g in ugv_goals],
+                    range_m=team.ugv_sensor_range_m,
+                    rays=team.utility_rays,
+                ),
+                _footprint_utility(
+                    unmapped_surface(floor, elevated),
+                    [g.cell for g in mav_goals],
+                    max(1, round(team.footprint_m / geo.resolution_m)),
+                ),
+            ]
+        )
+        if any(g.frontier_id >= POCKET_ID for g in mav_goals):
+            pockets = pocket_sizes(floor, elevated)
+            for j, goal in enumerate(mav_goals, start=len(ugv_goals)):
+                if goal.frontier_id >= POCKET_ID:
+                    utility[j] = max(utility[j], float(pockets.get(goal.frontier_id, 0)))
+        return utility
 
     def cell_of(self, robot: RobotState) -> tuple[int, int]:
         """The grid cell a robot stands on (clamped onto the grid)."""

@@ -456,7 +456,7 @@ class ExplorationCoordinator:
                 completed = True
                 break
             if not plan.allocation.recall and all(
-                g is None for g in plan.allocation.goal_of.values()
+                g is None or g in plan.watch_goals for g in plan.allocation.goal_of.values()
             ):
                 # Goals are reachable but no allotment is feasible (a MAV goal no UGV can
                 # watch, Eq. 7): nothing would ever change, so the run is as done as it gets.

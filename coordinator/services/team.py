@@ -122,8 +122,13 @@ class MavTeam:
         for robot in robots:
             if robot.kind == "mav":
                 continue
-            # A UGV that watches a MAV from its goal must be there when the MAV arrives.
+            # A UGV that watches a MAV from its goal must be there when the MAV arrives; a
+            # watch place with no MAV to watch is no errand (it would be driven forever).
             whole = robot.agent_id in watchers
+            index = plan.allocation.goal_of.get(robot.agent_id)
+            if index is not None and index in plan.watch_goals and not whole:
+                out[robot.agent_id] = _HOLD
+                continue
             out[robot.agent_id] = self._goal_order(plan, robot.agent_id, geometry, whole=whole)
         for robot in robots:
             if robot.kind != "mav":
