@@ -1,0 +1,405 @@
+"""Team formation (Dewan et al. 2013 §IV): k-way METIS on the UGV graph, MAVs with their UGV.
+
+Each iteration, :func:`form_teams` takes the UGV graph of Eq. 9–10
+(:class:`~coordinator.team_graph.UgvGraph`), decides whether to split (Eq. 11 trigger, or a
+forced number of teams), partitions the UGVs into ``k`` teams minimising the weight of the
+edges between teams, puts every MAV in the team of the UGV it follows ("Since at the end of
+every iteration each UGV is uniquely associated with a MAV, explicit partitioning of MAV is
+not required", §IV), and keeps team ids stable across iterations.
+
+The partition is pymetis (METIS recursive bisection, seeded) followed by a local search that
+only ever lowers the cut; see :class:`MetisPartitioner` and docs/teams.md for why and for the
+measured gap to the optimum.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping
+from dataclasses import dataclass
+from typing import Any, Protocol
+
+import numpy as np
+import numpy.typing as npt
+import pymetis
+from scipy.optimize import linear_sum_assignment
+
+from coordinator.team_graph import IntArray, TeamError, UgvGraph, guess_team_count
+
+__all__ = [
+    "TEAM_MODES",
+    "TEAM_REASONS",
+    "MetisPartitioner",
+    "Partitioner",
+    "TeamAssignment",
+    "TeamError",
+    "TeamFormationConfig",
+    "cut_weight",
+    "form_teams",
+]
+
+#: ``off``: one team (centralized); ``auto``: the paper's trigger and guess (§IV);
+#: ``forced``: exactly ``forced_k`` teams every iteration.
+TEAM_MODES = ("off", "auto", "forced")
+#: Why an assignment has the teams it has.
+TEAM_REASONS = ("off", "below threshold", "auto k", "forced k")
+
+
+@dataclass(frozen=True, slots=True, kw_only=True)
+class TeamFormationConfig:
+    """How teams are formed.
+
+    Attributes:
+        mode: one of :data:`TEAM_MODES`.
+        forced_k: the number of teams in ``forced`` mode (>= 1; None otherwise).
+        total_distance_threshold_m: Eq. 11 trigger: ``auto`` splits only when ``D`` exceeds
+            this. The paper gives no value; 0 (the default) lets ``split_distance_m`` alone
+            decide. ``D`` sums n(n-1)/2 pairs, so a useful value grows with the fleet.
+        split_distance_m: UGVs farther apart than this are guessed to be in different teams
+            (§IV; :func:`~coordinator.team_graph.guess_team_count`). A natural value is the
+            radio range.
+        seed: METIS's random seed (same input and seed, same teams).
+    """
+
+    mode: str = "off"
+    forced_k: int | None = None
+    total_distance_threshold_m: float = 0.0
+    split_distance_m: float = 20.0
+    seed: int = 0
+
+    def __post_init__(self) -> None:
+        if self.mode not in TEAM_MODES:
+            raise TeamError(f"mode must be one of {TEAM_MODES}, got {self.mode!r}")
+        if self.mode == "forced":
+            if not isinstance(self.forced_k, int) or self.forced_k < 1:
+                raise TeamError(f"forced_k must be an integer >= 1, got {self.forced_k!r}")
+        elif self.forced_k is not None:
+            raise TeamError(f"forced_k is only for mode 'forced' (mode is {self.mode!r})")
+        for name in ("total_distance_threshold_m", "split_distance_m"):
+            value = getattr(self, name)
+            if not (math.isfinite(value) and value >= 0):
+                raise TeamError(f"{name} must be a finite number >= 0, got {value}")
+
+    @classmethod
+    def from_option(cls, text: str, **fields: Any) -> TeamFormationConfig:
+        """The config for a ``--teams off|auto|K`` value (other fields as keywords)."""
+        value = text.strip().lower()
+        if value in ("off", "auto"):
+            return cls(mode=value, **fields)
+        try:
+            k = int(value)
+        except ValueError:
+            raise TeamError(f"teams must be 'off', 'auto' or a number >= 1, got {text!r}") from None
+        if k < 1:
+            raise TeamError(f"teams must be 'off', 'auto' or a number >= 1, got {text!r}")
+        return cls(mode="forced", forced_k=k, **fields)
+
+
+@dataclass(frozen=True, slots=True, kw_only=True)
+class TeamAssignment:
+    """The teams of one iteration, as plain data.
+
+    Attributes:
+        team_of: agent id (every UGV and MAV) -> team id.
+        members: team id -> member ids, the team's UGVs in the graph's order, then its MAVs
+            in sorted order.
+        total_distance_m: ``D`` of Eq. 11 (``inf`` when some pair of UGVs has no path).
+        k: number of teams (0 only when there are no UGVs).
+        reason: one of :data:`TEAM_REASONS`.
+        edge_cut: sum of Eq. 9 weights of the edges between teams.
+        next_team_id: the id the next new team gets; ids are never reused.
+    """
+
+    team_of: dict[str, int]
+    members: dict[int, tuple[str, ...]]
+    total_distance_m: float
+    k: int
+    reason: str
+    edge_cut: float = 0.0
+    next_team_id: int = 0
+
+    def __post_init__(self) -> None:
+        if self.reason not in TEAM_REASONS:
+            raise TeamError(f"reason must be one of {TEAM_REASONS}, got {self.reason!r}")
+        if self.k != len(self.members):
+            raise TeamError(f"k = {self.k} but there are {len(self.members)} teams")
+        listed = {a: t for t, names in self.members.items() for a in names}
+        if listed != self.team_of:
+            raise TeamError("team_of and members must list the same agents in the same teams")
+
+    @property
+    def team_ids(self) -> tuple[int, ...]:
+        """Team ids, ascending."""
+        return tuple(sorted(self.members))
+
+    def to_dict(self) -> dict[str, Any]:
+        """JSON-ready form (``total_distance_m`` None when infinite)."""
+        d = self.total_distance_m
+        return {
+            "k": self.k,
+            "reason": self.reason,
+            "total_distance_m": d if math.isfinite(d) else None,
+            "edge_cut": self.edge_cut,
+            "teams": {str(t): list(self.members[t]) for t in self.team_ids},
+        }
+
+
+class Partitioner(Protocol):
+    """Splits a weighted graph into exactly ``k`` non-empty parts with a small cut."""
+
+    def partition(self, weights: IntArray, k: int) -> IntArray:
+        """Part index in ``0..k-1`` per vertex; every part non-empty.
+
+        Args:
+            weights: ``(n, n)`` symmetric non-negative integer weights, zero diagonal.
+            k: ``1 <= k <= n``.
+        """
+        ...
+
+
+def cut_weight(weights: npt.NDArray[Any], labels: npt.ArrayLike) -> float:
+    """Total weight of the edges whose ends lie in different parts (each edge once)."""
+    lab = np.asarray(labels)
+    return float(np.where(lab[:, None] != lab[None, :], weights, 0).sum() / 2)
+
+
+@dataclass(frozen=True, slots=True, kw_only=True)
+class MetisPartitioner:
+    """pymetis k-way partitioning, seeded, then a cut-lowering local search.
+
+    METIS balances part sizes; teams need not be balanced (three UGVs in one wing and twelve
+    in another are two teams), and METIS's own refinement keeps its balance. So METIS is run
+    at a ladder of imbalance tolerances (``ufactor`` 30, 90, 270, ... up to the one that
+    admits one part of ``n - k + 1`` UGVs and ``k - 1`` of one), recursive bisection (its
+    k-way scheme left parts empty on most graphs under about ten vertices, measured in
+    docs/teams.md), ``ncuts`` tries per run. Each result has any empty part filled by the
+    vertex cheapest to cut off, then a local search moves single vertices (or relocates a
+    lone vertex and cuts off another) while the cut drops. The lowest cut wins; ties go to
+    the earliest in the ladder. Everything is deterministic for one seed.
+
+    Attributes:
+        seed: METIS ``seed`` option.
+        ncuts: METIS ``ncuts`` option (partitionings tried per call, best kept).
+    """
+
+    seed: int = 0
+    ncuts: int = 10
+
+    def partition(self, weights: IntArray, k: int) -> IntArray:
+        """See :class:`Partitioner`."""
+        n = len(weights)
+        if not 1 <= k <= n:
+            raise TeamError(f"k must be between 1 and the number of vertices {n}, got {k}")
+        if k == 1:
+            return np.zeros(n, dtype=np.int64)
+        if k == n:
+            return np.arange(n, dtype=np.int64)
+        adjacency, eweights = _csr(weights)
+        best: tuple[float, IntArray] | None = None
+        for ufactor in _ufactor_ladder(n, k):
+            options = pymetis.Options(seed=self.seed, ufactor=ufactor, ncuts=self.ncuts)
+            result = pymetis.part_graph(
+                k, adjacency, eweights=eweights, options=options, recursive=True
+            )
+            labels = np.asarray(result.vertex_part, dtype=np.int64)
+            labels = _local_search(weights, _fill_empty(weights, labels, k), k)
+            cut = cut_weight(weights, labels)
+            if best is None or cut < best[0]:
+                best = (cut, labels)
+        if best is None:  # the ladder is never empty; kept for the type checker
+            raise TeamError("no partition computed")
+        return best[1]
+
+
+def _csr(weights: IntArray) -> tuple[pymetis.CSRAdjacency, list[int]]:
+    """The graph in METIS's CSR form: both directions of every edge of weight > 0."""
+    rows, cols = np.nonzero(weights)
+    starts = np.searchsorted(rows, np.arange(len(weights) + 1))
+    adjacency = pymetis.CSRAdjacency(adj_starts=starts.tolist(), adjacent=cols.tolist())
+    return adjacency, weights[rows, cols].tolist()
+
+
+def _ufactor_ladder(n: int, k: int) -> list[int]:
+    # METIS allows parts up to (1 + ufactor/1000) * n / k vertices; `widest` admits n - k + 1.
+    widest = max(1, math.ceil(1000 * (k * (n - k + 1) / n - 1)))
+    ladder, u = [], 30
+    while u < widest:
+        ladder.append(u)
+        u *= 3
+    return [*ladder, widest]
+
+
+def _connections(weights: IntArray, labels: IntArray, k: int) -> IntArray:
+    """``[v, p]`` total weight from vertex ``v`` to part ``p``."""
+    onehot = np.zeros((len(labels), k), dtype=np.int64)
+    onehot[np.arange(len(labels)), labels] = 1
+    conn: IntArray = weights @ onehot
+    return conn
+
+
+def _fill_empty(weights: IntArray, labels: IntArray, k: int) -> IntArray:
+    """Give each empty part the vertex whose move there costs least (from a part of >= 2)."""
+    labels = labels.copy()
+    for part in range(k):
+        sizes = np.bincount(labels, minlength=k)
+        if sizes[part]:
+            continue
+        own = _connections(weights, labels, k)[np.arange(len(labels)), labels]
+        cost = np.where(sizes[labels] >= 2, own, np.iinfo(np.int64).max)
+        labels[int(np.argmin(cost))] = part
+    return labels
+
+
+def _local_search(weights: IntArray, labels: IntArray, k: int) -> IntArray:
+    """Lower the cut until no move helps; parts stay non-empty. Each move lowers the integer
+    cut, so the search ends.
+
+    Moves: a vertex of a part of >= 2 goes to another part; or a lone vertex ``s`` joins
+    another part and a vertex ``u`` of a part of >= 2 is cut off in the part ``s`` left (the
+    move that turns "k-1 singletons" partitions around, which single moves cannot).
+    """
+    labels = labels.copy()
+    n = len(labels)
+    rows = np.arange(n)
+    while True:
+        conn = _connections(weights, labels, k)
+        sizes = np.bincount(labels, minlength=k)
+        own = conn[rows, labels]
+        gain = conn - own[:, None]
+        gain[rows, labels] = 0
+        gain[sizes[labels] < 2, :] = 0
+        v, p = np.unravel_index(int(np.argmax(gain)), gain.shape)
+        best_gain, move = int(gain[v, p]), (int(v), int(p), -1)
+        for lone in np.flatnonzero(sizes[labels] == 1):
+            to = np.where(np.arange(k) == labels[lone], -1, conn[lone])
+            p_s = int(np.argmax(to))
+            after = labels.copy()
+            after[lone] = p_s
+            own_after = _connections(weights, after, k)[rows, after]
+            # Only a vertex whose part keeps another member may be cut off (not ``lone``).
+            own_after[np.bincount(after, minlength=k)[after] < 2] = np.iinfo(np.int64).max
+            own_after[lone] = np.iinfo(np.int64).max
+            u = int(np.argmin(own_after))
+            g = int(conn[lone, p_s] - own_after[u])
+            if g > best_gain:
+                best_gain, move = g, (int(lone), p_s, u)
+        if best_gain <= 0:
+            return labels
+        vertex, to_part, cut_off = move
+        if cut_off >= 0:
+            labels[cut_off] = labels[vertex]
+        labels[vertex] = to_part
+
+
+def _mav_teams(graph: UgvGraph, mav_leaders: Mapping[str, str]) -> list[tuple[str, int]]:
+    """(MAV id, index of its UGV) in sorted MAV order; checks every name."""
+    index = {u: i for i, u in enumerate(graph.ugv_ids)}
+    out = []
+    for mav in sorted(mav_leaders):
+        leader = mav_leaders[mav]
+        if mav in index:
+            raise TeamError(f"{mav!r} is listed both as a UGV and as a MAV")
+        if leader not in index:
+            raise TeamError(
+                f"MAV {mav!r} follows {leader!r}, which is not a UGV of this graph "
+                f"(UGVs: {list(graph.ugv_ids)})"
+            )
+        out.append((mav, index[leader]))
+    return out
+
+
+def _choose_k(graph: UgvGraph, config: TeamFormationConfig) -> tuple[int, str]:
+    n = len(graph.ugv_ids)
+    if config.mode == "off":
+        return min(n, 1), "off"
+    if config.mode == "forced":
+        k = int(config.forced_k or 0)
+        if k > n:
+            raise TeamError(f"forced k = {k} teams needs at least {k} UGVs, got {n}")
+        return k, "forced k"
+    # §IV: "When D exceeds a predefined threshold, the graph is partitioned".
+    if n < 2 or not graph.total_distance_m > config.total_distance_threshold_m:
+        return min(n, 1), "below threshold"
+    return guess_team_count(graph.distances_m, config.split_distance_m), "auto k"
+
+
+def form_teams(
+    graph: UgvGraph,
+    mav_leaders: Mapping[str, str],
+    config: TeamFormationConfig,
+    *,
+    previous: TeamAssignment | None = None,
+    partitioner: Partitioner | None = None,
+) -> TeamAssignment:
+    """This iteration's teams.
+
+    Args:
+        graph: the UGV graph (Eq. 9–10).
+        mav_leaders: MAV id -> id of the UGV it follows (or, for an active MAV, the UGV it is
+            paired with); the MAV joins that UGV's team.
+        config: mode and thresholds.
+        previous: last iteration's teams; a new team takes the id of the old team it shares
+            the most agents with (one old team per new team, the matching of largest total
+            overlap), other new teams get fresh ids. None: ids from 0.
+        partitioner: None for :class:`MetisPartitioner` seeded with ``config.seed``.
+
+    Raises:
+        TeamError: a MAV follows an unknown UGV, a name is both UGV and MAV, or forced k
+            exceeds the number of UGVs.
+    """
+    mavs = _mav_teams(graph, mav_leaders)
+    k, reason = _choose_k(graph, config)
+    weights = graph.integer_weights
+    partitioner = partitioner or MetisPartitioner(seed=config.seed)
+    n = len(graph.ugv_ids)
+    labels = partitioner.partition(weights, k) if n else np.zeros(0, dtype=np.int64)
+    if n and sorted(set(labels.tolist())) != list(range(k)):
+        raise TeamError(
+            f"partitioner returned parts {sorted(set(labels.tolist()))}, not 0..{k - 1}"
+        )
+    # Parts in the order of their first UGV, so METIS's arbitrary part numbers never show.
+    order = sorted(range(k), key=lambda p: int(np.flatnonzero(labels == p)[0]))
+    parts: list[list[str]] = []
+    for p in order:
+        names = [graph.ugv_ids[i] for i in np.flatnonzero(labels == p)]
+        names += [mav for mav, leader in mavs if labels[leader] == p]
+        parts.append(names)
+    ids, next_id = _stable_ids(parts, previous)
+    members = {t: tuple(names) for t, names in zip(ids, parts, strict=True)}
+    return TeamAssignment(
+        team_of={a: t for t, names in members.items() for a in names},
+        members=members,
+        total_distance_m=graph.total_distance_m,
+        k=k,
+        reason=reason,
+        edge_cut=cut_weight(graph.weights, labels) if n else 0.0,
+        next_team_id=next_id,
+    )
+
+
+def _stable_ids(parts: list[list[str]], previous: TeamAssignment | None) -> tuple[list[int], int]:
+    """Team ids for ``parts``: old ids by maximum total overlap, then fresh ones."""
+    if previous is None:
+        return list(range(len(parts))), len(parts)
+    old_ids = previous.team_ids
+    overlap = np.array(
+        [[len(set(part) & set(previous.members[t])) for t in old_ids] for part in parts],
+        dtype=np.int64,
+    ).reshape(len(parts), len(old_ids))
+    ids: list[int | None] = [None] * len(parts)
+    if overlap.size:
+        # Hungarian on the overlap counts: deterministic for a given matrix. A pair with no
+        # agent in common is no match: the new team gets a fresh id.
+        rows, cols = linear_sum_assignment(overlap, maximize=True)
+        for r, c in zip(rows, cols, strict=True):
+            if overlap[r, c] > 0:
+                ids[int(r)] = old_ids[int(c)]
+    next_id = max(previous.next_team_id, max(old_ids, default=-1) + 1)
+    out: list[int] = []
+    for team in ids:
+        if team is None:
+            out.append(next_id)
+            next_id += 1
+        else:
+            out.append(team)
+    return out, next_id
