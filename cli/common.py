@@ -46,6 +46,7 @@ __all__ = [
     "fail",
     "flags_given",
     "is_map_path",
+    "is_world_file",
     "load_occupancy",
     "overrides",
     "parse_xy",
@@ -278,11 +279,23 @@ def is_map_path(name_or_yaml: str) -> bool:
 
 def load_occupancy(name_or_yaml: str) -> OccupancyMap:
     """A map YAML through gridmap alone, or a built-in world (which imports the simulator)."""
-    if is_map_path(name_or_yaml):
+    if is_map_path(name_or_yaml) and not is_world_file(name_or_yaml):
         return load_map(name_or_yaml)
-    from sims.worlds import load_world
+    from sims.worlds import load_world  # a built-in world or a world file: the UGVs' floor
 
     return load_world(name_or_yaml)
+
+
+def is_world_file(path: str) -> bool:
+    """Whether ``path`` is a world file (a map plus elevated regions: docs/worlds.md) rather
+    than a map_server YAML, told by its ``elevated`` key without importing the simulator."""
+    import yaml
+
+    try:
+        data = yaml.safe_load(Path(path).read_text(encoding="utf-8"))
+    except (OSError, UnicodeDecodeError, yaml.YAMLError):
+        return False  # the map reader gives the specific error
+    return isinstance(data, dict) and "elevated" in data and "image" not in data
 
 
 def check_out_dir(path: Path) -> None:

@@ -19,6 +19,9 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import NoReturn
 
+import numpy as np
+import numpy.typing as npt
+
 from cli.common import (
     USER_ERRORS,
     ConfigFile,
@@ -32,6 +35,8 @@ from cli.common import (
     exit_process,
     fail,
     flags_given,
+    is_map_path,
+    is_world_file,
     load_occupancy,
     overrides,
     stop_on_signals,
@@ -44,6 +49,7 @@ from coordinator.services.exploration import (
 )
 from coordinator.services.result_io import save_result
 from coordinator.services.summary import build_summary
+from gridmap.errors import GridMapError
 from gridmap.fingerprint import map_fingerprint
 from gridmap.occupancy import OccupancyMap
 from protocol.bus import Bus
@@ -83,8 +89,9 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument(
         "--allocator",
         choices=sorted(ALLOCATORS),
-        default="nearest",
-        help="how frontiers are assigned",
+        default="ip",
+        help="how frontiers are assigned: the integer program of Dewan et al. 2013 (ip), "
+        "its incremental greedy baseline, or each robot's nearest frontier",
     )
     parser.add_argument(
         "--max-iterations", type=int, default=_DEFAULTS.max_iterations, help="stop after this many"
@@ -138,11 +145,39 @@ def _config(args: argparse.Namespace, argv: Sequence[str]) -> CoordinatorConfig:
     return dataclasses.replace(base, **changes)
 
 
+def _surface(name: str, result: RunResult) -> npt.NDArray[np.bool_] | None:
+    """The desk tops to map when ``name`` is a built-in world with desks or a world file
+    (coverage.elevated of summary.json); None for a plain map. Imports the simulator's
+    worlds only in that case: a plain map YAML needs no simulator code."""
+    if is_map_path(name) and not is_world_file(name):
+        return None
+    from sims.worlds import elevated_world_names, load_elevated_world
+
+    if name not in elevated_world_names() and not is_world_file(name):
+        return None
+    world = load_elevated_world(name)
+    if not world.regions:
+        return None
+    starts = [r.start_xy for r in result.agents.values() if r.start_xy is not None]
+    try:
+        return world.reachable_surface(starts)
+    except GridMapError as exc:  # a start off the free floor: no elevated coverage to give
+        logging.getLogger(PROG).warning("no elevated coverage: %s", exc)
+        return None
+
+
 def _write_outputs(result: RunResult, world: OccupancyMap, args: argparse.Namespace) -> None:
     """summary.json (coverage against the --world map) and map.png under --out."""
     from experiments.plots.explore import draw_map
 
-    summary = build_summary(result, world, world=args.world, seed=None, allocator=args.allocator)
+    summary = build_summary(
+        result,
+        world,
+        world=args.world,
+        seed=None,
+        allocator=args.allocator,
+        surface=_surface(args.world, result),
+    )
     (args.out / "summary.json").write_text(json.dumps(summary, indent=2) + "\n")
     draw_map(result, summary, args.out / "map.png")
     logging.getLogger(PROG).info("wrote %s and %s", args.out / "summary.json", args.out / "map.png")

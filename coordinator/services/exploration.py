@@ -313,13 +313,20 @@ class ExplorationCoordinator:
             )
             self._iteration = last + 1
 
-    def _await_return(self, stopped: Callable[[], bool]) -> list[AgentRecord]:
-        """No live agent: wait up to ``partition_timeout_s`` for one to come back."""
-        timeout = self.config.partition_timeout_s
-        log.warning("no live agent: waiting up to %.0f s for agents to come back", timeout)
-        started = self.clock()
-        self.loop.pump(lambda: bool(self._live()) or stopped(), timeout)
+    def _workable(self) -> list[AgentRecord]:
+        """The live agents, or none when only MAVs are left: a MAV follows a UGV and flies
+        only where a UGV sees it (Dewan et al. 2013 §III-C), so without a UGV nothing moves."""
         robots = self._live()
+        return robots if any(r.kind != "mav" for r in robots) else []
+
+    def _await_return(self, stopped: Callable[[], bool]) -> list[AgentRecord]:
+        """No live agent (or no UGV): wait up to ``partition_timeout_s`` for one to come back."""
+        timeout = self.config.partition_timeout_s
+        what = "agent" if not self._live() else "UGV (MAVs cannot work alone)"
+        log.warning("no live %s: waiting up to %.0f s for agents to come back", what, timeout)
+        started = self.clock()
+        self.loop.pump(lambda: bool(self._workable()) or stopped(), timeout)
+        robots = self._workable()
         if robots:
             log.warning(
                 "%s back after %.1f s: resuming",
@@ -428,7 +435,7 @@ class ExplorationCoordinator:
         while self._iteration < self.config.max_iterations and not stopped():
             t0 = self.clock()
             self.loop.drain()
-            robots = self._live()
+            robots = self._workable()
             if not robots:
                 robots = self._await_return(stopped)
                 if not robots:

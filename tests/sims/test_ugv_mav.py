@@ -3,6 +3,11 @@
 from __future__ import annotations
 
 import itertools
+import os
+import signal
+import subprocess
+import time
+from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -11,10 +16,21 @@ import pytest
 from coordinator.allocation import violations
 from coordinator.exploration import IterationPlan, RobotState
 from coordinator.services.exploration import ExplorationCoordinator
+from coordinator.services.result_io import load_result
 from coordinator.visibility import line_of_sight
+from protocol import codec
+from protocol.bus import Bus, BusConfig, Inbox
 from protocol.grid import OCCUPIED
+from protocol.messages import CoordStatus, MapDelta, Report
+from sims.endpoints import free_loopback_endpoint
 from sims.explore import explore
-from sims.fleet import ExploreScenario, scenario_world
+from sims.fleet import (
+    ExploreScenario,
+    agent_argv,
+    agent_starts,
+    coordinator_argv,
+    scenario_world,
+)
 from sims.worlds import world_names
 
 
@@ -72,3 +88,60 @@ def test_the_ip_without_mavs_completes_every_floor_world(world: str) -> None:
     assert summary["coverage"]["elevated"] is None
     assert {a["kind"] for a in summary["agents"]} == {"ugv"}
     assert summary["coverage"]["floor"] >= 0.96  # nav2_depot: shelves no robot reaches
+
+
+@pytest.mark.timeout(240)
+def test_a_mav_whose_only_ugv_is_killed_waits_and_resumes(tmp_path: Path) -> None:
+    """SIGKILL the one UGV of a UGV+MAV fleet (processes): the coordinator runs no iteration
+    with the MAV alone (a MAV flies only where a UGV sees it) but waits; the UGV restarted,
+    the run completes, and everything the MAV mapped before is in the final map."""
+    scenario = ExploreScenario(world="office_desks", ugvs=1, mavs=1, seed=0, fleet="mavkill")
+    world = scenario_world(scenario)
+    starts = agent_starts(scenario, world.ugv_occupancy())
+    endpoint = free_loopback_endpoint()
+    result_path = tmp_path / "result.npz"
+    coordinator = subprocess.Popen(coordinator_argv(scenario, endpoint, result_path))
+    agents = {a: subprocess.Popen(agent_argv(scenario, a, starts[a], endpoint)) for a in starts}
+    restarted: subprocess.Popen[bytes] | None = None
+    mapped: list[MapDelta] = []
+    try:
+        with Bus(BusConfig(mode="client", connect=(endpoint,))) as observer:
+            inbox = Inbox()
+            observer.subscribe("tandem/mavkill/coord/status", inbox, "status")
+            observer.subscribe("tandem/mavkill/agent/mav1/report", inbox, "report")
+            observer.subscribe("tandem/mavkill/agent/mav1/map", inbox, "map")
+            deadline = time.monotonic() + 120
+            while time.monotonic() < deadline:
+                env = inbox.get(1.0)
+                if env is not None and env.tag == "map":
+                    mapped.append(codec.decode(env.payload, MapDelta))
+                if (
+                    env is not None
+                    and env.tag == "report"
+                    and codec.decode(env.payload, Report).iteration >= 2
+                ):
+                    break
+            else:
+                pytest.fail("mav1 never reported iteration 2")
+            os.kill(agents["ugv1"].pid, signal.SIGKILL)
+            killed_at = time.monotonic()
+            while time.monotonic() < killed_at + 12:  # past the lease: the UGV is gone
+                env = inbox.get(0.5)
+                if env is not None and env.tag == "map":
+                    mapped.append(codec.decode(env.payload, MapDelta))
+                if env is not None and env.tag == "status":
+                    status = codec.decode(env.payload, CoordStatus)
+                    assert not (status.state == "running" and status.agents == ("mav1",))
+            restarted = subprocess.Popen(agent_argv(scenario, "ugv1", starts["ugv1"], endpoint))
+            assert coordinator.wait(timeout=180) == 0
+    finally:
+        for proc in [coordinator, *agents.values(), *([restarted] if restarted else [])]:
+            if proc.poll() is None:
+                proc.kill()
+            proc.wait()
+    result = load_result(result_path)
+    assert result.completed and result.agents["ugv1"].drops >= 1
+    assert result.elevated_cells is not None and mapped
+    flat = result.elevated_cells.reshape(-1)
+    for delta in mapped:
+        assert bool(np.all(flat[delta.indices] >= delta.values))
