@@ -20,6 +20,7 @@ registry for the duration of one run, in the process that runs it.
 
 from __future__ import annotations
 
+import dataclasses
 import logging
 import multiprocessing
 import os
@@ -196,7 +197,7 @@ class RunRow:
     run that is not ``completed`` ended: ``"max_iterations"``, ``"ended"`` (the coordinator
     stopped without finishing, e.g. its agents left) or ``"error"`` (the run failed: the
     numbers are zeros and ``error`` says why). ``warnings`` counts the WARNING records
-    logged during the run; ``error`` of an incomplete run holds the first of them.
+    logged during the run and ``first_warning`` is the first (logger: message).
     """
 
     world: str
@@ -224,6 +225,7 @@ class RunRow:
     warnings: int
     stopped: str
     error: str = ""
+    first_warning: str = ""
 
 
 @dataclass(frozen=True, slots=True, kw_only=True)
@@ -258,7 +260,7 @@ class RunOutcome:
 
 
 class _Warnings(logging.Handler):
-    """Counts WARNING-or-worse records and keeps the first few messages."""
+    """Counts WARNING-or-worse records and keeps the first message."""
 
     def __init__(self) -> None:
         super().__init__(logging.WARNING)
@@ -267,7 +269,7 @@ class _Warnings(logging.Handler):
 
     def emit(self, record: logging.LogRecord) -> None:
         self.count += 1
-        if len(self.first) < 3:
+        if not self.first:
             self.first.append(f"{record.name}: {record.getMessage()}")
 
 
@@ -360,7 +362,10 @@ def run_one(spec: RunSpec) -> RunOutcome:
         # A sweep is hours of runs: a run that fails (a bad world, a fleet that did not
         # start, or a bug the run uncovers) becomes a row saying what failed where, and the
         # sweep goes on; the caller's report lists failed rows.
-        failed = _failed(spec, _describe(exc), counter.count)
+        failed = dataclasses.replace(
+            _failed(spec, _describe(exc), counter.count),
+            first_warning=counter.first[0] if counter.first else "",
+        )
         log.warning("%s: run failed", spec, exc_info=True)
         return RunOutcome(row=failed, iterations=())
     finally:
@@ -397,7 +402,7 @@ def run_one(spec: RunSpec) -> RunOutcome:
         wall_time_s=res.wall_time_s,
         warnings=counter.count,
         stopped=_stopped(res.completed, res.iterations, spec.max_iterations),
-        error="; ".join(counter.first) if not res.completed else "",
+        first_warning=counter.first[0] if counter.first else "",
     )
     # The planner runs once more than ``progress`` is called (the last plan finds nothing
     # left, or nothing allottable): entry k of the time lists is iteration k's plan.
