@@ -160,7 +160,8 @@ def tandem_version() -> str:
 
 
 class ListWorlds(argparse.Action):
-    """``--list-worlds``: print the built-in worlds, one a line, and exit."""
+    """``--list-worlds``: print the built-in worlds, one a line (the floor maps, then the
+    worlds with desks), and exit."""
 
     def __init__(self, option_strings: Sequence[str], dest: str, **kwargs: object) -> None:
         super().__init__(option_strings, dest, nargs=0, help="print the built-in worlds and exit")
@@ -172,9 +173,9 @@ class ListWorlds(argparse.Action):
         values: object,
         option_string: str | None = None,
     ) -> None:
-        from sims.worlds import world_names
+        from sims.worlds import elevated_world_names, world_names
 
-        print("\n".join(world_names()))
+        print("\n".join([*world_names(), *elevated_world_names()]))
         parser.exit(0)
 
 

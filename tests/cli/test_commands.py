@@ -74,7 +74,9 @@ def test_list_worlds(capsys: pytest.CaptureFixture[str]) -> None:
     """--list-worlds prints every built-in world, one a line."""
     with pytest.raises(SystemExit):
         sim_main(["explore", "--list-worlds"])
-    assert capsys.readouterr().out.split() == world_names()
+    from sims.worlds import elevated_world_names
+
+    assert capsys.readouterr().out.split() == [*world_names(), *elevated_world_names()]
 
 
 def test_out_that_is_a_file_fails_before_the_run(
