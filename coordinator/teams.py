@@ -183,7 +183,7 @@ class MetisPartitioner:
     """
 
     seed: int = 0
-    ncuts: int = 10
+    ncuts: int = 3
 
     def partition(self, weights: IntArray, k: int) -> IntArray:
         """See :class:`Partitioner`."""
@@ -202,10 +202,15 @@ class MetisPartitioner:
                 k, adjacency, eweights=eweights, options=options, recursive=True
             )
             labels = np.asarray(result.vertex_part, dtype=np.int64)
+            complete = len(np.unique(labels)) == k
             labels = _local_search(weights, _fill_empty(weights, labels, k), k)
             cut = cut_weight(weights, labels)
             if best is None or cut < best[0]:
                 best = (cut, labels)
+            if not complete:
+                # Looser tolerances only leave more parts empty (and METIS then prints
+                # "Cannot bisect a graph with 0 vertices" on stdout): stop climbing.
+                break
         if best is None:  # the ladder is never empty; kept for the type checker
             raise TeamError("no partition computed")
         return best[1]
@@ -254,9 +259,10 @@ def _local_search(weights: IntArray, labels: IntArray, k: int) -> IntArray:
     """Lower the cut until no move helps; parts stay non-empty. Each move lowers the integer
     cut, so the search ends.
 
-    Moves: a vertex of a part of >= 2 goes to another part; or a lone vertex ``s`` joins
-    another part and a vertex ``u`` of a part of >= 2 is cut off in the part ``s`` left (the
-    move that turns "k-1 singletons" partitions around, which single moves cannot).
+    Moves: a vertex of a part of >= 2 goes to another part; or two parts merge and the vertex
+    cheapest to cut off (from a part that keeps another member) becomes the freed part. The
+    second move is what single moves cannot do: turn {a}, {b} into {a, b} while cutting off
+    a lone outlier elsewhere.
     """
     labels = labels.copy()
     n = len(labels)
@@ -269,26 +275,69 @@ def _local_search(weights: IntArray, labels: IntArray, k: int) -> IntArray:
         gain[rows, labels] = 0
         gain[sizes[labels] < 2, :] = 0
         v, p = np.unravel_index(int(np.argmax(gain)), gain.shape)
-        best_gain, move = int(gain[v, p]), (int(v), int(p), -1)
-        for lone in np.flatnonzero(sizes[labels] == 1):
-            to = np.where(np.arange(k) == labels[lone], -1, conn[lone])
-            p_s = int(np.argmax(to))
-            after = labels.copy()
-            after[lone] = p_s
-            own_after = _connections(weights, after, k)[rows, after]
-            # Only a vertex whose part keeps another member may be cut off (not ``lone``).
-            own_after[np.bincount(after, minlength=k)[after] < 2] = np.iinfo(np.int64).max
-            own_after[lone] = np.iinfo(np.int64).max
-            u = int(np.argmin(own_after))
-            g = int(conn[lone, p_s] - own_after[u])
-            if g > best_gain:
-                best_gain, move = g, (int(lone), p_s, u)
+        # A move is (vertex, to part, -1) or (part a, part b, vertex cut off into b).
+        best_gain, move, merge = int(gain[v, p]), (int(v), int(p), -1), False
+        merge_gain, pair, cut_off = _best_merge(labels, conn, k)
+        if merge_gain > best_gain:
+            best_gain, move, merge = merge_gain, (pair[0], pair[1], cut_off), True
         if best_gain <= 0:
             return labels
-        vertex, to_part, cut_off = move
-        if cut_off >= 0:
-            labels[cut_off] = labels[vertex]
-        labels[vertex] = to_part
+        if merge:
+            a, b, cut_off = move
+            labels[labels == b] = a
+            labels[cut_off] = b
+        else:
+            vertex, to_part, _ = move
+            labels[vertex] = to_part
+
+
+def _best_merge(labels: IntArray, conn: IntArray, k: int) -> tuple[int, tuple[int, int], int]:
+    """The best "merge parts a < b, cut off vertex u into b" move: (gain, (a, b), u).
+
+    Merging gains the weight between a and b; cutting off u costs its weight to the rest of
+    its part after the merge: ``conn[u, a] + conn[u, b]`` for u inside the merged part, its
+    own part's weight for u outside (only from a part of >= 2). Gain 0: no move helps.
+    """
+    n = len(labels)
+    never = np.iinfo(np.int64).max
+    sizes = np.bincount(labels, minlength=k)
+    own = conn[np.arange(n), labels]
+    between = np.zeros((k, k), dtype=np.int64)
+    np.add.at(between, labels, conn)
+    # Inside: for u in part x merged with part y the cost is own[u] + conn[u, y].
+    inside = np.full((k, k), never, dtype=np.int64)
+    inside_who = np.zeros((k, k), dtype=np.int64)
+    cost_in = own[:, None] + conn
+    for part in range(k):
+        idx = np.flatnonzero(labels == part)
+        pick = idx[np.argmin(cost_in[idx], axis=0)]
+        inside[part] = cost_in[pick, np.arange(k)]
+        inside_who[part] = pick
+    # Outside: the cheapest vertex of each part of >= 2, and the best part that is not a, b.
+    cheap = np.where(sizes[labels] >= 2, own, never)
+    cheapest = np.full(k, never, dtype=np.int64)
+    cheapest_who = np.zeros(k, dtype=np.int64)
+    for c in range(k):
+        idx = np.flatnonzero(labels == c)
+        j = idx[int(np.argmin(cheap[idx]))]
+        cheapest[c], cheapest_who[c] = cheap[j], j
+    ranked = np.argsort(cheapest, kind="stable")[: min(3, k)]
+    a_idx, b_idx = np.triu_indices(k, k=1)
+    best_cost = np.full(len(a_idx), never, dtype=np.int64)
+    best_who = np.full(len(a_idx), -1, dtype=np.int64)
+    for c in ranked[::-1]:  # the best-ranked part not in the pair wins: assigned last
+        ok = (a_idx != c) & (b_idx != c) & (cheapest[c] != never)
+        best_cost[ok], best_who[ok] = cheapest[c], cheapest_who[c]
+    for x, y in ((a_idx, b_idx), (b_idx, a_idx)):
+        better = inside[x, y] < best_cost
+        best_cost[better], best_who[better] = inside[x, y][better], inside_who[x, y][better]
+    gains = np.where(
+        best_cost == never, 0, between[a_idx, b_idx] - np.minimum(best_cost, never // 2)
+    )
+    if not len(gains) or gains.max() <= 0:
+        return 0, (-1, -1), -1
+    i = int(np.argmax(gains))
+    return int(gains[i]), (int(a_idx[i]), int(b_idx[i])), int(best_who[i])
 
 
 def _mav_teams(graph: UgvGraph, mav_leaders: Mapping[str, str]) -> list[tuple[str, int]]:
