@@ -108,10 +108,14 @@ def ugv_visibility(
     # line_of_sight takes a finite range in cells; the grid's diagonal bounds every segment.
     diagonal_cells = math.hypot(geometry.width, geometry.height)
     range_cells = min(range_m / geometry.resolution_m, diagonal_cells)
-    seen = line_of_sight(blocked, cells, cells, range_cells=range_cells)
-    # A UGV standing in a blocked cell sees nothing: it still is itself, and sight is mutual.
-    seen = seen & seen.T
-    np.fill_diagonal(seen, True)
+    # Sight is mutual: each pair is traced once, from the lower index (half the segments).
+    seen = np.zeros((len(cells), len(cells)), dtype=bool)
+    for i in range(len(cells) - 1):
+        seen[i, i + 1 :] = line_of_sight(
+            blocked, cells[i : i + 1], cells[i + 1 :], range_cells=range_cells
+        )[0]
+    seen |= seen.T
+    np.fill_diagonal(seen, True)  # a UGV on a blocked cell sees nobody, but is itself
     return seen
 
 

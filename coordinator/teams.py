@@ -169,13 +169,13 @@ class MetisPartitioner:
 
     METIS balances part sizes; teams need not be balanced (three UGVs in one wing and twelve
     in another are two teams), and METIS's own refinement keeps its balance. So METIS is run
-    at a ladder of imbalance tolerances (``ufactor`` 30, 90, 270, ... up to the one that
-    admits one part of ``n - k + 1`` UGVs and ``k - 1`` of one), recursive bisection (its
-    k-way scheme left parts empty on most graphs under about ten vertices, measured in
-    docs/teams.md), ``ncuts`` tries per run. Each result has any empty part filled by the
-    vertex cheapest to cut off, then a local search moves single vertices (or relocates a
-    lone vertex and cuts off another) while the cut drops. The lowest cut wins; ties go to
-    the earliest in the ladder. Everything is deterministic for one seed.
+    twice: at its default imbalance tolerance (``ufactor`` 30) and at the one that admits a
+    part of ``n - k + 1`` UGVs next to ``k - 1`` of one; recursive bisection (its k-way
+    scheme left parts empty on most graphs under about ten vertices), ``ncuts`` tries per
+    run. Each result has any empty part filled by the vertex cheapest to cut off, then a
+    local search moves single vertices, or merges two parts and cuts off one vertex, while
+    the cut drops. The lower cut wins; ties go to the balanced run. Deterministic for one
+    seed. Measured against brute force on tiny graphs: docs/teams.md.
 
     Attributes:
         seed: METIS ``seed`` option.
@@ -226,12 +226,10 @@ def _csr(weights: IntArray) -> tuple[pymetis.CSRAdjacency, list[int]]:
 
 def _ufactor_ladder(n: int, k: int) -> list[int]:
     # METIS allows parts up to (1 + ufactor/1000) * n / k vertices; `widest` admits n - k + 1.
+    # Two rungs: METIS's k-way default (balanced) and the widest. Intermediate rungs (30, 90,
+    # 270, ...) found no better cut on 3000 brute-forced graphs and doubled the time.
     widest = max(1, math.ceil(1000 * (k * (n - k + 1) / n - 1)))
-    ladder, u = [], 30
-    while u < widest:
-        ladder.append(u)
-        u *= 3
-    return [*ladder, widest]
+    return [30, widest] if widest > 30 else [widest]
 
 
 def _connections(weights: IntArray, labels: IntArray, k: int) -> IntArray:
