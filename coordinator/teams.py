@@ -171,7 +171,7 @@ class MetisPartitioner:
     in another are two teams), and METIS's own refinement keeps its balance. So METIS is run
     twice: at its default imbalance tolerance (``ufactor`` 30) and at the one that admits a
     part of ``n - k + 1`` UGVs next to ``k - 1`` of one; recursive bisection (its k-way
-    scheme left parts empty on most graphs under about ten vertices), ``ncuts`` tries per
+    scheme left parts empty on most graphs of n <= 7 tried), ``ncuts`` tries per
     run. Each result has any empty part filled by the vertex cheapest to cut off, then a
     local search moves single vertices, or merges two parts and cuts off one vertex, while
     the cut drops. The lower cut wins; ties go to the balanced run. Deterministic for one
