@@ -24,6 +24,7 @@ import dataclasses
 import logging
 import multiprocessing
 import os
+import statistics
 import traceback
 from collections.abc import Callable, Iterator, Sequence
 from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wait
@@ -299,11 +300,8 @@ def _explore(scenario: ExploreScenario) -> tuple[ExploreRun, list[IterationInfo]
 
 
 def _median(values: Sequence[float]) -> float:
-    ordered = sorted(values)
-    if not ordered:
-        return 0.0
-    mid = len(ordered) // 2
-    return ordered[mid] if len(ordered) % 2 else 0.5 * (ordered[mid - 1] + ordered[mid])
+    """The median, 0 for none (as summary.json's statistics)."""
+    return float(statistics.median(values)) if values else 0.0
 
 
 def _failed(spec: RunSpec, error: str, warnings: int) -> RunRow:
