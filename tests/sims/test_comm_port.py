@@ -7,7 +7,7 @@ import pytest
 from protocol import codec, keys
 from protocol.loop import OwnerLoop
 from protocol.messages import Pose
-from protocol.port import Envelope, Inbox
+from protocol.port import BusPort, Envelope, Inbox
 from sims.comm import CommModel, CommSpec, PositionBoard, message_id
 from sims.comm_port import MAX_COUNTED_SENDERS, OTHER, CommPort, default_sender
 from tests.protocol.fake_port import FakePort
@@ -31,7 +31,12 @@ def _port(
     board = board if board is not None else PositionBoard(where)
     model = CommModel(CommSpec.parse(spec), seed=seed)
     port = CommPort(fake, endpoint=endpoint, model=model, board=board, presence=presence)
+    _as_port(port)  # mypy checks that a CommPort is a BusPort
     return port, fake, board
+
+
+def _as_port(port: BusPort) -> BusPort:
+    return port
 
 
 def _pose(agent: str, x: float, stamp: float = 1.0) -> bytes:
