@@ -194,6 +194,9 @@ class CommPort:
         dropped: messages and replies dropped, by sender.
         causes: the same drops by cause: the link was ``down``, the message ``lost``, or
             an end had no position yet (``unplaced``).
+        by_stream: the same drops by the key's last chunk (``map``, ``report``, ``status``,
+            ``assign``, ``snapshot``, ...): status heartbeats and re-sent orders come on a
+            wall-clock period, so their drop counts vary from run to run; the others do not.
         outages: tokens withdrawn because their holder went out of reach, by holder.
         unattributed: samples and queries that passed unjudged because no sender could be
             named (see ``sender_of``).
@@ -217,6 +220,7 @@ class CommPort:
         self.sender_of = sender_of
         self.dropped: Counter[str] = Counter()
         self.causes: Counter[DropCause] = Counter()
+        self.by_stream: Counter[str] = Counter()
         self.outages: Counter[str] = Counter()
         self.unattributed = 0
         self._lock = threading.Lock()
@@ -284,13 +288,13 @@ class CommPort:
         if self.model.spec.needs_positions:
             cause = self._link_cause(replier, self.board.positions())
             if cause is not None:
-                self._count(replier, cause)
+                self._count(replier, cause, selector)
                 return []
         replies = self.inner.query(selector, payload=payload, timeout_s=timeout_s)
         kept = []
         for reply in replies:
             if self._lost(replier, selector, message_id(reply)):
-                self._count(replier, "lost")
+                self._count(replier, "lost", selector)
             else:
                 kept.append(reply)
         return kept
@@ -329,10 +333,10 @@ class CommPort:
             positions = record.positions if record is not None else self.board.positions()
             cause = self._link_cause(sender, positions)
             if cause is not None:
-                self._count(sender, cause)
+                self._count(sender, cause, key)
                 return False
         if spec.loss > 0.0 and self._lost(sender, key, mid or message_id(payload)):
-            self._count(sender, "lost")
+            self._count(sender, "lost", key)
             return False
         return True
 
@@ -363,10 +367,11 @@ class CommPort:
                 self._copies.popitem(last=False)
         return self.model.lost(sender, self.endpoint, key, mid, copy)
 
-    def _count(self, sender: str, cause: DropCause) -> None:
+    def _count(self, sender: str, cause: DropCause, key: str) -> None:
         with self._lock:
             self.dropped[self._bounded(self.dropped, sender)] += 1
             self.causes[cause] += 1
+            self.by_stream[self._bounded(self.by_stream, key.rsplit("/", 1)[-1])] += 1
 
     @staticmethod
     def _bounded(counter: Counter[str], name: str) -> str:

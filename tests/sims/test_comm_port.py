@@ -56,6 +56,7 @@ def test_a_receiver_out_of_range_gets_nothing() -> None:
     assert inbox.drain() == []
     assert port.dropped == {"coord": 10}
     assert port.causes == {"down": 10}
+    assert port.by_stream == {"map": 5, "assign": 5}
 
 
 def test_a_receiver_in_range_without_loss_gets_everything_in_order() -> None:
@@ -172,6 +173,7 @@ def test_a_query_to_an_unreachable_replier_is_not_asked() -> None:
     assert port.query(COORD_SNAPSHOT, timeout_s=5.0) == []
     assert fake.queries == []
     assert port.dropped == {"coord": 1} and port.causes == {"down": 1}
+    assert port.by_stream == {"snapshot": 1}
 
 
 def test_lost_replies_are_dropped_and_counted() -> None:
