@@ -33,9 +33,8 @@ from protocol.bus import BusConfig
 from protocol.errors import ConnectInterruptedError
 from recording import ANY_FLEET, DEFAULT_LIVE_PORT, Recorder, RecordingError, run_recorder
 from sims.endpoints import free_loopback_endpoint
-from sims.explore import ExploreRun, Progress
+from sims.explore import ExploreRun, Progress, scenario_truth
 from sims.fleet import ExploreScenario, resolve_starts, run_in_process
-from sims.worlds import load_world
 
 __all__ = ["build_parser", "explore_recorded", "main", "run"]
 
@@ -139,7 +138,7 @@ def explore_recorded(
         CliError: the recording cannot start (the file exists, the port is taken).
         SimError: as ``explore``.
     """
-    truth = load_world(scenario.world)
+    truth, surface = scenario_truth(scenario)
     endpoint = free_loopback_endpoint()
     try:
         recorder = Recorder(
@@ -185,7 +184,7 @@ def explore_recorded(
             thread.join(timeout=15)
     if failures:
         raise CliError(f"the recording failed: {failures[0]}") from failures[0]
-    return ExploreRun(scenario=scenario, result=result, truth=truth)
+    return ExploreRun(scenario=scenario, result=result, truth=truth, surface=surface)
 
 
 def _wait_for_listener(endpoint: str, done: threading.Event, poll_s: float = 0.005) -> bool:

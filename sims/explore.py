@@ -29,7 +29,7 @@ from sims.fleet import (
     scenario_world,
 )
 
-__all__ = ["ExploreRun", "Progress", "explore"]
+__all__ = ["ExploreRun", "Progress", "explore", "scenario_truth"]
 
 #: Called after every iteration with (floor coverage in [0, 1], iterations done).
 Progress = Callable[[float, int], None]
@@ -57,6 +57,28 @@ class ExploreRun:
         )
 
 
+def scenario_truth(
+    scenario: ExploreScenario,
+) -> tuple[OccupancyMap, npt.NDArray[np.bool_] | None]:
+    """What a run of ``scenario`` is measured against: the UGVs' floor (desks occupied) and
+    the reachable desk tops (None in a world without them).
+
+    Raises:
+        SimError: the MAVs would not fly above every desk, or the world is invalid.
+    """
+    world = scenario_world(scenario)
+    if scenario.mavs and world.regions:
+        tallest = max(region.height_m for region in world.regions)
+        if scenario.mav_altitude_m <= tallest:
+            raise SimError(
+                f"mav_altitude_m {scenario.mav_altitude_m} is not above the tallest elevated "
+                f"region of {world.name} ({tallest:.2f} m): the MAVs must fly higher"
+            )
+    truth = world.ugv_occupancy()
+    surface = world.reachable_surface(resolve_starts(scenario, truth)) if world.regions else None
+    return truth, surface
+
+
 def explore(
     scenario: ExploreScenario,
     *,
@@ -72,16 +94,7 @@ def explore(
         SimError: the world or the scenario is invalid, or the fleet failed.
         GridMapError: the map cannot be read.
     """
-    world = scenario_world(scenario)
-    if scenario.mavs and world.regions:
-        tallest = max(region.height_m for region in world.regions)
-        if scenario.mav_altitude_m <= tallest:
-            raise SimError(
-                f"mav_altitude_m {scenario.mav_altitude_m} is not above the tallest elevated "
-                f"region of {world.name} ({tallest:.2f} m): the MAVs must fly higher"
-            )
-    truth = world.ugv_occupancy()
-    surface = world.reachable_surface(resolve_starts(scenario, truth)) if world.regions else None
+    truth, surface = scenario_truth(scenario)
     if processes:
         result = run_processes(scenario, stop=stop)
         return ExploreRun(scenario=scenario, result=result, truth=truth, surface=surface)
