@@ -11,11 +11,12 @@ of a built-in world.
 from __future__ import annotations
 
 import argparse
+import contextlib
 import dataclasses
 import json
 import logging
 import time
-from collections.abc import Sequence
+from collections.abc import Iterator, Sequence
 from pathlib import Path
 from typing import NoReturn
 
@@ -24,6 +25,7 @@ import numpy.typing as npt
 
 from cli.common import (
     USER_ERRORS,
+    CliError,
     ConfigFile,
     HelpFormatter,
     ListWorlds,
@@ -126,6 +128,18 @@ def build_parser() -> argparse.ArgumentParser:
         help="write summary.json and map.png here (as tandem-sim explore does)",
     )
     parser.add_argument("--result", default=None, help="write the run result (.npz) here")
+    parser.add_argument(
+        "--record",
+        type=Path,
+        default=None,
+        metavar="FILE",
+        help="record the fleet's bus, as this coordinator receives it, to this MCAP file",
+    )
+    parser.add_argument(
+        "--live",
+        action="store_true",
+        help="serve the Foxglove live view on ws://localhost:8765 (docs/recording.md)",
+    )
     parser.add_argument("--list-worlds", action=ListWorlds)
     add_version(parser)
     add_bus_arguments(parser, default_mode="router")
@@ -183,6 +197,33 @@ def _write_outputs(result: RunResult, world: OccupancyMap, args: argparse.Namesp
     logging.getLogger(PROG).info("wrote %s and %s", args.out / "summary.json", args.out / "map.png")
 
 
+@contextlib.contextmanager
+def _recording(args: argparse.Namespace, bus: Bus, config: CoordinatorConfig) -> Iterator[None]:
+    """With --record/--live: the coordinator's own session also feeds a recorder (its
+    callbacks only enqueue; a thread writes), so the file and the live view hold what this
+    coordinator received and sent."""
+    if args.record is None and not args.live:
+        yield
+        return
+    from recording import BusRecorder, Recorder, RecordingError
+
+    try:
+        recorder = Recorder(
+            args.record,
+            live=args.live,
+            metadata={"fleet": config.fleet, "world": args.world, "command": PROG},
+        )
+    except RecordingError as exc:
+        raise CliError(str(exc)) from exc
+    log = logging.getLogger(PROG)
+    if recorder.live_port is not None:
+        log.info("live view on ws://localhost:%d", recorder.live_port)
+    with recorder, BusRecorder(bus, recorder, fleet=config.fleet):
+        yield
+    if args.record is not None:
+        log.info("recorded the bus to %s", args.record)
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     """Run one exploration; exit 0 when it completed, 1 when it stopped early, 2 on errors."""
     import sys
@@ -201,7 +242,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         geometry = world.geometry
         config = _config(args, words)
         config = dataclasses.replace(config, world_id=map_fingerprint(world))
-        with Bus(bus_config_from_args(args), stop=stop) as bus:
+        with Bus(bus_config_from_args(args), stop=stop) as bus, _recording(args, bus, config):
             coordinator = ExplorationCoordinator(
                 bus, config, geometry, make_allocator(args.allocator)
             )

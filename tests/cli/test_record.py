@@ -142,3 +142,85 @@ def test_sigint_ends_a_recording_with_a_complete_file(endpoint: str, tmp_path: P
                 proc.kill()
                 proc.wait()
     assert read_recording(out).messages == ()
+
+
+def test_coordinator_records_its_fleet(tmp_path: Path) -> None:
+    """tandem-coordinator --record FILE: after a run with one agent the file holds the
+    coordinator's and the agent's messages and the derived grid; an existing file is refused
+    before anything runs."""
+    import subprocess
+    import sys
+
+    from sims.endpoints import free_loopback_endpoint
+    from tests.cli.test_commands import _env
+    from tests.sims.small_world import write_two_rooms
+
+    world = str(write_two_rooms(tmp_path))
+    endpoint = free_loopback_endpoint()
+    path = tmp_path / "coord.mcap"
+    coordinator = subprocess.Popen(
+        [
+            sys.executable,
+            "-m",
+            "cli.coordinator",
+            "--world",
+            world,
+            "-l",
+            endpoint,
+            "--record",
+            str(path),
+            "--fleet",
+            "rec",
+        ],
+        env=_env(),
+        stderr=subprocess.PIPE,
+        text=True,
+    )
+    agent = subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "cli.agent",
+            "--id",
+            "ugv1",
+            "--world",
+            world,
+            "--start=1.0,1.5",
+            "-e",
+            endpoint,
+            "--fleet",
+            "rec",
+        ],
+        env=_env(),
+        capture_output=True,
+        text=True,
+        timeout=120,
+        check=False,
+    )
+    _, err = coordinator.communicate(timeout=120)
+    assert agent.returncode == 0, agent.stderr
+    assert coordinator.returncode == 0, err
+    counts = read_recording(path).counts()
+    assert counts["tandem/rec/coord/status"] > 0 and counts["tandem/rec/agent/ugv1/map"] > 0
+    assert counts["/map/floor"] > 0
+    again = subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "cli.coordinator",
+            "--world",
+            world,
+            "-l",
+            endpoint,
+            "--record",
+            str(path),
+            "--join-timeout-s",
+            "1",
+        ],
+        env=_env(),
+        capture_output=True,
+        text=True,
+        timeout=60,
+        check=False,
+    )
+    assert again.returncode == 2 and "exists" in again.stderr
