@@ -33,9 +33,19 @@ from dataclasses import dataclass
 
 import numpy as np
 import numpy.typing as npt
-from scipy import ndimage
 
 from coordinator.allocation import Allocation, AllocationProblem, Allocator, Goal
+from coordinator.elevated_goals import (
+    POCKET_ID,
+    air_map,
+    mav_frontier_goals,
+    not_near,
+    pocket_goals,
+    pocket_sizes,
+    unmapped_surface,
+    walls,
+    watch_goals,
+)
 from coordinator.errors import CoordinatorError
 from coordinator.exploration import (
     CellPath,
@@ -45,21 +55,12 @@ from coordinator.exploration import (
     RobotState,
     make_planner,
 )
+from coordinator.utility import floor_utility, footprint_utility
 from coordinator.visibility import visibility_pairs
 from gridmap.coarse_planner import CoarsePlanner
 from gridmap.distance import DistanceFields
-from protocol.grid import FREE, OCCUPIED, UNKNOWN, GridGeometry
-from protocol.messages import DETECTED
+from protocol.grid import GridGeometry
 
-__all__ = ["TeamConfig", "TeamPlanner", "air_map", "floor_utility", "mav_frontier_goals"]
-
-SURFACE = 100
-#: Distance between the samples of a utility ray.
-UTILITY_STEP_M = 0.1
-#: Frontier ids of pocket goals start here (:func:`pocket_goals`); their utility is the
-#: pocket's size, since none of its cells is a known surface yet.
-POCKET_ID = 2_000_000
-#: The goal utilities :class:`TeamConfig` offers.
 UTILITIES = ("cells", "uniform")
 
 
@@ -134,274 +135,6 @@ class _CostOnly:
 
     def allocate(self, problem: AllocationProblem) -> Allocation:
         return Allocation(goal_of=dict.fromkeys(problem.robot_ids))
-
-
-def air_map(floor: npt.NDArray[np.int8], elevated: npt.NDArray[np.int8]) -> npt.NDArray[np.int8]:
-    """The map a MAV flies on: the floor map with every elevated cell (>= DETECTED) free, and
-    the cells next to a mapped surface that nobody has seen, from above or from the floor (a
-    desk's interior: the lasers stop at its edges); walls a laser saw stay walls."""
-    grid, ground = np.asarray(elevated), np.asarray(floor)
-    air = np.array(ground, dtype=np.int8, copy=True)
-    near_surface = ndimage.binary_dilation(grid == SURFACE, structure=np.ones((3, 3), dtype=bool))
-    air[(grid >= DETECTED) | ((grid == UNKNOWN) & (ground == UNKNOWN) & near_surface)] = FREE
-    return air
-
-
-def walls(floor: npt.NDArray[np.int8], elevated: npt.NDArray[np.int8]) -> npt.NDArray[np.bool_]:
-    """Cells that block a UGV's sight of a MAV: occupied or unknown on the floor, unless an
-    elevated surface (a MAV flies above desks). Unknown blocks because it may hide a wall:
-    a watcher the program counts on must really see the MAV."""
-    blocked: npt.NDArray[np.bool_] = (np.asarray(floor) != FREE) & (np.asarray(elevated) < DETECTED)
-    return blocked
-
-
-def unmapped_surface(
-    floor: npt.NDArray[np.int8], elevated: npt.NDArray[np.int8]
-) -> npt.NDArray[np.bool_]:
-    """Cells that are, or may be, surface still to map from above: DETECTED cells, and cells
-    unknown from above that the floor does not show free (a desk's interior: the UGVs'
-    lasers stop at its edges) next to a mapped surface cell."""
-    grid, ground = np.asarray(elevated), np.asarray(floor)
-    eight = np.ones((3, 3), dtype=bool)
-    hidden = (grid == UNKNOWN) & (ground != FREE)
-    near_surface = ndimage.binary_dilation(grid == SURFACE, structure=eight)
-    result: npt.NDArray[np.bool_] = (grid == DETECTED) | (hidden & near_surface)
-    return result
-
-
-def mav_frontier_goals(
-    elevated: npt.NDArray[np.int8],
-    geometry: GridGeometry,
-    *,
-    floor: npt.NDArray[np.int8] | None = None,
-    spacing_m: float,
-    max_goals: int,
-    first_id: int = 0,
-) -> list[Goal]:
-    """Goals on the MAV frontiers of the elevated layer (Dewan et al. 2013 §III-B).
-
-    * Passive MAV frontiers: 8-connected groups of DETECTED cells touching no mapped surface
-      (a region the sonar found that nobody has mapped); goals on the group's cells.
-    * Active MAV frontiers: the contour of a blob being mapped: mapped surface cells next
-      to :func:`unmapped_surface` cells, and DETECTED cells touching a mapped surface; goals
-      on those cells (surface cells, so a MAV can hover there; its footprint reaches in).
-
-    Each group's cells are binned into squares of ``spacing_m`` and each bin's goal is its
-    cell nearest the bin's mean. Goals of the largest groups come first; at most
-    ``max_goals`` are kept. Without ``floor`` only DETECTED cells count as unmapped.
-    """
-    grid = np.asarray(elevated)
-    eight = np.ones((3, 3), dtype=bool)
-    ground = np.full(grid.shape, FREE, dtype=np.int8) if floor is None else np.asarray(floor)
-    surface = grid == SURFACE
-    todo = unmapped_surface(ground, grid)
-    detected = grid == DETECTED
-    touching = ndimage.binary_dilation(surface, structure=eight)
-    contour = surface & ndimage.binary_dilation(todo, structure=eight)
-    groups, _ = ndimage.label(detected, structure=eight)
-    being_mapped = np.isin(groups, np.unique(groups[detected & touching])) & detected
-    passive_cells = detected & ~being_mapped
-    active_cells = contour | being_mapped
-    goals: list[Goal] = []
-    stride = max(1, round(spacing_m / geometry.resolution_m))
-    for cells, kind in ((active_cells, "mav_active"), (passive_cells, "mav_passive")):
-        if not cells.any():
-            continue
-        labels, count = ndimage.label(cells, structure=eight)
-        iy, ix = np.nonzero(cells)
-        lab = labels[iy, ix]
-        order = np.argsort(-np.bincount(lab, minlength=count + 1)[1:], kind="stable") + 1
-        for group in order.tolist():
-            mask = lab == group
-            gx, gy = ix[mask], iy[mask]
-            bins = (gy // stride) * (geometry.width // stride + 1) + gx // stride
-            for b in np.unique(bins).tolist():
-                sel = bins == b
-                bx, by = gx[sel], gy[sel]
-                k = int(np.argmin((bx - bx.mean()) ** 2 + (by - by.mean()) ** 2))
-                cell = (int(bx[k]), int(by[k]))
-                goals.append(
-                    Goal(
-                        frontier_id=first_id + group + (0 if kind == "mav_active" else 500_000),
-                        cell=cell,
-                        xy_m=geometry.cell_to_world(*cell),
-                        kind=kind,
-                    )
-                )
-                if len(goals) >= max_goals:
-                    return goals
-    return goals
-
-
-def pocket_goals(
-    floor: npt.NDArray[np.int8],
-    elevated: npt.NDArray[np.int8],
-    geometry: GridGeometry,
-    *,
-    max_area_m2: float,
-) -> list[Goal]:
-    """Passive MAV goals at enclosed pockets of the floor map: connected unknown cells, not
-    seen from above, walled in (no free floor cell next to them), off the map's border and at
-    most ``max_area_m2`` large (largest first). A desk looks exactly like this to a UGV's
-    laser: an occupied outline around an inside it cannot see. Dewan et al. 2013 leave the
-    detection of elevated regions to the MAVs' sonar (§III-B); without pockets, a desk that
-    only a UGV without a MAV passed was never mapped (seen in runs). A pillar's pocket goes
-    too: the depth sensor then sees no surface there."""
-    ground, grid = np.asarray(floor), np.asarray(elevated)
-    hidden = (ground == UNKNOWN) & (grid == UNKNOWN)
-    if not hidden.any():
-        return []
-    eight = np.ones((3, 3), dtype=bool)
-    labels, count = ndimage.label(hidden, structure=eight)
-    max_cells = max_area_m2 / geometry.resolution_m**2
-    sizes = np.bincount(labels.ravel(), minlength=count + 1)
-    border = set(
-        np.unique(np.concatenate([labels[0], labels[-1], labels[:, 0], labels[:, -1]])).tolist()
-    )
-    # A pocket next to a free floor cell is an unexplored area, not a desk's inside.
-    near_free = ndimage.grey_dilation(labels, footprint=eight)[ground == FREE]
-    open_to_floor = set(np.unique(near_free).tolist())
-    goals: list[Goal] = []
-    for group in (np.argsort(-sizes[1:], kind="stable") + 1).tolist():
-        if sizes[group] > max_cells or group in border or group in open_to_floor:
-            continue
-        iy, ix = np.nonzero(labels == group)
-        k = int(np.argmin((ix - ix.mean()) ** 2 + (iy - iy.mean()) ** 2))
-        cell = (int(ix[k]), int(iy[k]))
-        goals.append(
-            Goal(
-                frontier_id=POCKET_ID + group,
-                cell=cell,
-                xy_m=geometry.cell_to_world(*cell),
-                kind="mav_passive",
-            )
-        )
-    return goals
-
-
-def pocket_sizes(floor: npt.NDArray[np.int8], elevated: npt.NDArray[np.int8]) -> dict[int, int]:
-    """Cells of each hidden pocket by its goals' frontier id (see :func:`pocket_goals`)."""
-    hidden = (np.asarray(floor) == UNKNOWN) & (np.asarray(elevated) == UNKNOWN)
-    labels, count = ndimage.label(hidden, structure=np.ones((3, 3), dtype=bool))
-    sizes = np.bincount(labels.ravel(), minlength=count + 1)
-    return {POCKET_ID + g: int(sizes[g]) for g in range(1, count + 1)}
-
-
-def floor_utility(
-    floor: npt.NDArray[np.int8],
-    geometry: GridGeometry,
-    cells: Sequence[tuple[int, int]],
-    *,
-    range_m: float,
-    rays: int,
-) -> npt.NDArray[np.float64]:
-    """Unknown floor cells a laser at each cell would cross: rays to ``range_m`` that stop at
-    the first cell known occupied (unknown cells are crossed: the laser finds out)."""
-    grid = np.asarray(floor)
-    if not cells:
-        return np.zeros(0)
-    res = geometry.resolution_m
-    # Samples every UTILITY_STEP_M (or every cell on coarser maps): V only ranks goals, and
-    # at 0.03 m a sample per cell made the ray cast most of a building-scale iteration.
-    stride = max(1.0, UTILITY_STEP_M / res)
-    steps = max(1, int(range_m / (res * stride)))
-    angles = np.linspace(0.0, 2 * math.pi, rays, endpoint=False)
-    t = np.arange(1, steps + 1, dtype=np.float64) * stride
-    origin = np.array(cells, dtype=np.float64) + 0.5  # (G, 2) in cells
-    px = origin[:, 0, None, None] + np.cos(angles)[None, :, None] * t[None, None, :]
-    py = origin[:, 1, None, None] + np.sin(angles)[None, :, None] * t[None, None, :]
-    ix = np.floor(px).astype(np.int64)
-    iy = np.floor(py).astype(np.int64)
-    inside = (ix >= 0) & (ix < geometry.width) & (iy >= 0) & (iy < geometry.height)
-    values = np.full(ix.shape, OCCUPIED, dtype=np.int8)
-    values[inside] = grid[iy[inside], ix[inside]]
-    stopped = np.cumsum(values == OCCUPIED, axis=2) > 0
-    seen_unknown = (values == UNKNOWN) & ~stopped
-    # Each sample stands for the area its ray sweeps there (ray spacing grows with range),
-    # in cells: arc (2 pi t / rays) times the step (stride).
-    weight = (2 * math.pi * t / rays * stride)[None, None, :]
-    return np.asarray((seen_unknown * weight).sum(axis=(1, 2)), dtype=np.float64)
-
-
-def _footprint_utility(
-    todo: npt.NDArray[np.bool_], cells: Sequence[tuple[int, int]], radius_cells: int
-) -> npt.NDArray[np.float64]:
-    """Cells still to map (``todo``) within a square of ``radius_cells`` around each cell."""
-    detected = np.asarray(todo).astype(np.int64)
-    table = np.zeros((detected.shape[0] + 1, detected.shape[1] + 1), dtype=np.int64)
-    table[1:, 1:] = detected.cumsum(0).cumsum(1)
-    out = np.empty(len(cells))
-    h, w = detected.shape
-    for i, (cx, cy) in enumerate(cells):
-        x0, x1 = max(0, cx - radius_cells), min(w, cx + radius_cells + 1)
-        y0, y1 = max(0, cy - radius_cells), min(h, cy + radius_cells + 1)
-        out[i] = table[y1, x1] - table[y0, x1] - table[y1, x0] + table[y0, x0]
-    return out
-
-
-def _not_near(
-    goals: list[Goal], points: Sequence[tuple[float, float]], radius_m: float
-) -> list[Goal]:
-    """The goals farther than ``radius_m`` from every point (a MAV's blacklist)."""
-    if not points or not goals:
-        return goals
-    pts = np.asarray(points, dtype=np.float64)
-    return [
-        g
-        for g in goals
-        if bool((np.hypot(pts[:, 0] - g.xy_m[0], pts[:, 1] - g.xy_m[1]) > radius_m).all())
-    ]
-
-
-#: How far from a MAV goal a UGV's watch places are looked for.
-_WATCH_REACH_M = 2.5
-
-
-def _watch_goals(
-    floor: npt.NDArray[np.int8], geometry: GridGeometry, mav_goals: Sequence[Goal], radius_m: float
-) -> list[Goal]:
-    """For each MAV goal, places a UGV can stand to see a MAV there: in each of the four
-    quadrants around it, the known-free floor cell nearest to it with the UGV's clearance
-    (within :data:`_WATCH_REACH_M`). Several directions, because a desk or a wall may hide the
-    goal from one side (the program picks a place that does see it, Eq. 7). One goal per
-    distinct cell."""
-    grid = np.asarray(floor)
-    res = geometry.resolution_m
-    reach = max(1, math.ceil(_WATCH_REACH_M / res))
-    pad = math.ceil(radius_m / res) + 1
-    seen: set[tuple[int, int]] = set()
-    out: list[Goal] = []
-    for goal in mav_goals:
-        gx, gy = goal.cell
-        x0, x1 = max(0, gx - reach - pad), min(geometry.width, gx + reach + pad + 1)
-        y0, y1 = max(0, gy - reach - pad), min(geometry.height, gy + reach + pad + 1)
-        window = grid[y0:y1, x0:x1]
-        occupied = window == OCCUPIED
-        clearance = (
-            ndimage.distance_transform_edt(~occupied, sampling=res)
-            if occupied.any()
-            else np.full(window.shape, np.inf)
-        )
-        ys, xs = np.nonzero((window == FREE) & (clearance > radius_m))
-        dx, dy = xs + x0 - gx, ys + y0 - gy
-        d2 = dx * dx + dy * dy
-        for quadrant in (
-            (dx >= 0) & (dy > 0),
-            (dx > 0) & (dy <= 0),
-            (dx <= 0) & (dy < 0),
-            (dx < 0) & (dy >= 0),
-        ):
-            near = np.flatnonzero(quadrant & (d2 <= reach * reach))
-            if near.size == 0:
-                continue
-            k = int(near[np.argmin(d2[near])])
-            cell = (int(xs[k] + x0), int(ys[k] + y0))
-            if cell in seen:
-                continue
-            seen.add(cell)
-            xy_m = geometry.cell_to_world(*cell)
-            out.append(Goal(frontier_id=goal.frontier_id, cell=cell, xy_m=xy_m))
-    return out
 
 
 @dataclass(frozen=True, slots=True, kw_only=True)
@@ -501,7 +234,7 @@ class TeamPlanner:
                     mav_blacklist_xy,
                     reach_m=team.pocket_reach_m,
                 )
-            watch = _watch_goals(floor, geo, mav_goals, self.config.robot_radius_m)
+            watch = watch_goals(floor, geo, mav_goals, self.config.robot_radius_m)
         base = self.floor.plan(
             floor, ugvs, allocator=_CostOnly(), blacklist_xy=blacklist_xy, extra_goals=watch
         )
@@ -567,7 +300,7 @@ class TeamPlanner:
             seen.add(cell)
             xy = self.geometry.cell_to_world(*cell)
             out.append(Goal(frontier_id=goal.frontier_id, cell=cell, xy_m=xy, kind=goal.kind))
-        return _not_near(out, blacklist_xy, self.team.mav_blacklist_radius_m)
+        return not_near(out, blacklist_xy, self.team.mav_blacklist_radius_m)
 
     def _utility(
         self,
@@ -588,7 +321,7 @@ class TeamPlanner:
                     range_m=team.ugv_sensor_range_m,
                     rays=team.utility_rays,
                 ),
-                _footprint_utility(
+                footprint_utility(
                     unmapped_surface(floor, elevated),
                     [g.cell for g in mav_goals],
                     max(1, round(team.footprint_m / geo.resolution_m)),
