@@ -264,11 +264,14 @@ def _run_explore(args: argparse.Namespace, argv: Sequence[str]) -> int:
 
 
 def _stopped_by(result: RunResult, scenario: ExploreScenario, stop: StopSignal) -> str | None:
-    """Why an incomplete run ended: "signal", "max_iterations" or "no_agents" (None: completed)."""
+    """Why an incomplete run ended: "signal", "max_iterations", "unallottable" (goals left
+    that no allotment can take) or "no_agents" (None: completed)."""
     if stop.by_signal:
         return "signal"
     if result.completed:
         return None
+    if result.goals_left:
+        return "unallottable"
     return "max_iterations" if result.iterations >= scenario.max_iterations else "no_agents"
 
 

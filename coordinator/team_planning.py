@@ -61,6 +61,9 @@ from gridmap.coarse_planner import CoarsePlanner
 from gridmap.distance import DistanceFields
 from protocol.grid import GridGeometry
 
+__all__ = ["UTILITIES", "MavStatus", "TeamConfig", "TeamPlanner"]
+
+#: The goal utilities :class:`TeamConfig` offers.
 UTILITIES = ("cells", "uniform")
 
 

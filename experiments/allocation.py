@@ -25,6 +25,8 @@ import logging
 import multiprocessing
 import os
 import statistics
+import threading
+import time
 import traceback
 from collections.abc import Callable, Iterator, Sequence
 from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wait
@@ -432,6 +434,23 @@ def _check_worlds(cfg: AllocationConfig) -> None:
         scenario_world(ExploreScenario(world=world, ugvs=1, furnish=cfg.furnish))
 
 
+def _exit_with_parent(parent: int) -> None:
+    """In a worker: end when the experiment's process is gone (killed, or SIGTERM, whose
+    default action skips the pool's shutdown), instead of running its queue on as an orphan
+    (seen: SIGTERM left both workers running)."""
+
+    def watch() -> None:
+        while os.getppid() == parent:
+            time.sleep(_PARENT_POLL_S)
+        os._exit(1)
+
+    threading.Thread(target=watch, name="exit-with-parent", daemon=True).start()
+
+
+#: How often a worker checks that the experiment still runs.
+_PARENT_POLL_S = 0.5
+
+
 def run_experiment(
     cfg: AllocationConfig, progress: Callable[[RunOutcome], None] | None = None
 ) -> list[RunOutcome]:
@@ -451,7 +470,12 @@ def run_experiment(
                 progress(outcomes[-1])
     else:
         context = multiprocessing.get_context("spawn")
-        pool = ProcessPoolExecutor(max_workers=min(cfg.jobs, len(specs)), mp_context=context)
+        pool = ProcessPoolExecutor(
+            max_workers=min(cfg.jobs, len(specs)),
+            mp_context=context,
+            initializer=_exit_with_parent,
+            initargs=(os.getpid(),),
+        )
         try:
             pending: set[Future[RunOutcome]] = {pool.submit(run_one, s) for s in specs}
             while pending:

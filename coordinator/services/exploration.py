@@ -431,6 +431,7 @@ class ExplorationCoordinator:
         iteration_times: list[float] = []
         allocation_times: list[float] = []
         completed = False
+        goals_left = 0
         plan: IterationPlan | None = None
         while self._iteration < self.config.max_iterations and not stopped():
             t0 = self.clock()
@@ -467,13 +468,13 @@ class ExplorationCoordinator:
             ):
                 # Goals are reachable but no allotment is feasible (a MAV goal no UGV can
                 # watch, Eq. 7): nothing would ever change, so the run is as done as it gets.
+                goals_left = int(np.isfinite(plan.problem.costs_m).any(axis=0).sum())
                 log.warning(
-                    "iteration %d: ending the run: %d goals are left that no allotment can "
-                    "take (a MAV goal that no UGV can watch, Eq. 7)",
+                    "iteration %d: ending the run, not completed: %d goals are left that no "
+                    "allotment can take (a MAV goal that no UGV can watch, Eq. 7)",
                     self._iteration,
-                    int(np.isfinite(plan.problem.costs_m).any(axis=0).sum()),
+                    goals_left,
                 )
-                completed = True
                 break
             self._reports = {}
             self._drive_s = 0.0
@@ -515,6 +516,7 @@ class ExplorationCoordinator:
             agents=dict(sorted((a, r) for a, r in self.agents.items() if r.epoch >= 0)),
             cells=self.fusion.cells.copy(),
             elevated_cells=self.fusion.layer("elevated").cells.copy(),
+            goals_left=goals_left,
             build_times_s=list(self.build_times_s),
             solve_times_s=list(self.solve_times_s),
             geometry=self.geometry,

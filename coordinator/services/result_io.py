@@ -45,6 +45,7 @@ def save_result(result: RunResult, path: str | Path) -> None:
         "first_iteration": result.first_iteration,
         "planning_cell_m": result.planning_cell_m,
         "build_times_s": result.build_times_s,
+        "goals_left": result.goals_left,
         "solve_times_s": result.solve_times_s,
         "agents": [
             {
@@ -124,6 +125,7 @@ def load_result(path: str | Path) -> RunResult:
                     else None
                 ),
                 build_times_s=[float(v) for v in meta.get("build_times_s", [])],
+                goals_left=int(meta.get("goals_left", 0)),
                 solve_times_s=[float(v) for v in meta.get("solve_times_s", [])],
             )
     except (OSError, KeyError, ValueError, TypeError, EOFError) as exc:

@@ -60,5 +60,8 @@ class RunResult:
     #: in a result that did not record it.
     elevated_cells: npt.NDArray[np.int8] | None = None
     #: The allocator's model build and solve time per iteration (the IP's; 0 for a greedy).
+    #: Reachable goals no allotment could take when the run ended (a MAV goal no UGV can
+    #: watch, Eq. 7); such a run is not ``completed``.
+    goals_left: int = 0
     build_times_s: list[float] = field(default_factory=list)
     solve_times_s: list[float] = field(default_factory=list)

@@ -123,6 +123,7 @@ def build_summary(
         "seed": seed,
         "allocator": allocator,
         "completed": result.completed,
+        "goals_left": result.goals_left,
         "iterations": result.iterations,
         "total_distance_m": round(sum(r.distance_m for r in result.agents.values()), 6),
         "agents": agents,

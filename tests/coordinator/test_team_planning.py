@@ -6,17 +6,12 @@ import numpy as np
 import pytest
 
 from coordinator.allocation import make_allocator, violations
+from coordinator.elevated_goals import air_map, mav_frontier_goals
 from coordinator.errors import CoordinatorError
 from coordinator.exploration import ExplorationConfig, RobotState
 from coordinator.services.team import MavTeam, natural_key
-from coordinator.team_planning import (
-    MavStatus,
-    TeamConfig,
-    TeamPlanner,
-    air_map,
-    floor_utility,
-    mav_frontier_goals,
-)
+from coordinator.team_planning import MavStatus, TeamConfig, TeamPlanner
+from coordinator.utility import floor_utility
 from protocol.grid import FREE, OCCUPIED, UNKNOWN, GridGeometry
 from protocol.messages import DETECTED
 
@@ -133,7 +128,7 @@ def test_pockets_are_walled_in_unknown_regions_only() -> None:
     """A desk as a laser sees it (occupied outline, unknown inside) is a pocket goal worth
     its inside; unknown floor open to free floor, the map's unknown border and a pocket too
     large are not; a pocket seen from above is done."""
-    from coordinator.team_planning import pocket_goals, pocket_sizes
+    from coordinator.elevated_goals import pocket_goals, pocket_sizes
 
     floor = np.full((GEO.height, GEO.width), FREE, dtype=np.int8)
     floor[[0, -1], :] = UNKNOWN  # outside the building: touches the border

@@ -173,3 +173,19 @@ def test_a_failed_run_is_a_row() -> None:
     assert (row.stopped, row.completed, row.iterations) == ("error", False, 0)
     assert row.error.startswith("MapError: unknown world 'atlantis'")
     assert "(at " in row.error
+
+
+def test_a_worker_ends_when_its_experiment_is_gone() -> None:
+    """A pool worker whose parent is not the experiment (it died: SIGTERM skips the pool's
+    shutdown) exits by itself instead of running on as an orphan."""
+    import subprocess
+    import sys
+    import time
+
+    code = (
+        "import time; from experiments.allocation import _exit_with_parent; "
+        "_exit_with_parent(-1); time.sleep(60)"
+    )
+    started = time.monotonic()
+    done = subprocess.run([sys.executable, "-c", code], timeout=30, check=False)
+    assert done.returncode == 1 and time.monotonic() - started < 20
