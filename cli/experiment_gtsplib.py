@@ -10,6 +10,7 @@ import argparse
 from pathlib import Path
 
 from cli.common import HelpFormatter, fail
+from experiments.data import GTSPLIB_DATA
 from experiments.errors import ExperimentError
 from experiments.gtsplib import report, run_gtsplib
 from experiments.tables import as_dicts, write_rows
@@ -17,7 +18,8 @@ from experiments.tables import as_dicts, write_rows
 __all__ = ["register", "run"]
 
 PROG = "tandem-sim experiment gtsplib"
-DATA = Path(__file__).resolve().parents[1] / "tests" / "data" / "gtsp"
+#: The GTSPLIB files shipped with the package (a repository's tests/data/gtsp is not installed).
+DATA = GTSPLIB_DATA
 
 
 def register(subparsers: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:

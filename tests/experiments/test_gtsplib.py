@@ -103,3 +103,18 @@ def test_without_values_the_gap_is_nan(folder: Path) -> None:
     assert len(rows) == 1
     assert rows[0].best_known != rows[0].best_known  # NaN
     assert rows[0].tour == 1805
+
+
+def test_the_default_folder_ships_with_the_package() -> None:
+    """`tandem-sim experiment gtsplib` with no folder uses files installed with tandem (a
+    plain install has no tests/data): the same instances and values as the tests' copy."""
+    from pathlib import Path
+
+    from cli.experiment_gtsplib import DATA
+
+    tests_copy = Path(__file__).resolve().parents[1] / "data" / "gtsp"
+    shipped = sorted(p.name for p in DATA.glob("*.gtsp"))
+    assert shipped == sorted(p.name for p in tests_copy.glob("*.gtsp"))
+    for name in [*shipped, "values.csv"]:
+        assert (DATA / name).read_bytes() == (tests_copy / name).read_bytes()
+    assert "experiments" in DATA.parts and "tests" not in DATA.parts
