@@ -37,8 +37,8 @@ from pathlib import Path
 from coordinator.allocation import ALLOCATORS, Allocator, IncrementalAllocator, IpAllocator
 from coordinator.services.exploration import IterationInfo
 from experiments.errors import ExperimentError
-from sims.explore import ExploreRun
-from sims.fleet import ExploreScenario, resolve_starts, run_in_process, scenario_world
+from sims.explore import ExploreRun, scenario_truth
+from sims.fleet import ExploreScenario, run_in_process, scenario_world
 from sims.worlds import elevated_world_names, world_names
 
 __all__ = [
@@ -197,7 +197,8 @@ class RunRow:
     """One run: the CSV row (times are the medians over the run's iterations).
 
     ``agent_distances_m`` is ``id=metres`` per agent, ``;``-separated. ``stopped`` is why a
-    run that is not ``completed`` ended: ``"max_iterations"``, ``"ended"`` (the coordinator
+    run that is not ``completed`` ended: ``"max_iterations"``, ``"unallottable"`` (goals left
+    that no allotment could take), ``"ended"`` (the coordinator
     stopped without finishing, e.g. its agents left) or ``"error"`` (the run failed: the
     numbers are zeros and ``error`` says why). ``warnings`` counts the WARNING records
     logged during the run and ``first_warning`` is the first (logger: message).
@@ -291,11 +292,9 @@ def _registered(name: str) -> Iterator[None]:
 
 
 def _explore(scenario: ExploreScenario) -> tuple[ExploreRun, list[IterationInfo]]:
-    """Run in this process, keeping each iteration's progress (sims.explore.explore's
-    measurement: the UGVs' floor truth and the surfaces reachable from the starts)."""
-    world = scenario_world(scenario)
-    truth = world.ugv_occupancy()
-    surface = world.reachable_surface(resolve_starts(scenario, truth)) if world.regions else None
+    """Run in this process, keeping each iteration's progress, measured as
+    sims.explore.explore measures (:func:`sims.explore.scenario_truth`)."""
+    truth, surface = scenario_truth(scenario)
     infos: list[IterationInfo] = []
     result = run_in_process(scenario, progress=infos.append)
     return ExploreRun(scenario=scenario, result=result, truth=truth, surface=surface), infos
@@ -343,9 +342,11 @@ def _describe(exc: BaseException) -> str:
     return f"{type(exc).__name__}: {exc}{where if frames else ''}"
 
 
-def _stopped(completed: bool, iterations: int, max_iterations: int) -> str:
+def _stopped(completed: bool, iterations: int, max_iterations: int, goals_left: int) -> str:
     if completed:
         return ""
+    if goals_left:
+        return "unallottable"  # goals left that no allotment can take (summary.json's word)
     return "max_iterations" if iterations >= max_iterations else "ended"
 
 
@@ -401,7 +402,7 @@ def run_one(spec: RunSpec) -> RunOutcome:
         ip_solve_time_median_s=_median(res.solve_times_s),
         wall_time_s=res.wall_time_s,
         warnings=counter.count,
-        stopped=_stopped(res.completed, res.iterations, spec.max_iterations),
+        stopped=_stopped(res.completed, res.iterations, spec.max_iterations, res.goals_left),
         first_warning=counter.first[0] if counter.first else "",
     )
     # The planner runs once more than ``progress`` is called (the last plan finds nothing

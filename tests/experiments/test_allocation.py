@@ -189,3 +189,13 @@ def test_a_worker_ends_when_its_experiment_is_gone() -> None:
     started = time.monotonic()
     done = subprocess.run([sys.executable, "-c", code], timeout=30, check=False)
     assert done.returncode == 1 and time.monotonic() - started < 20
+
+
+def test_a_run_with_unallottable_goals_says_so() -> None:
+    """The CSV's stopped column names summary.json's reason for goals no allotment takes."""
+    from experiments.allocation import _stopped
+
+    assert _stopped(False, 12, 1000, goals_left=3) == "unallottable"
+    assert _stopped(False, 1000, 1000, goals_left=0) == "max_iterations"
+    assert _stopped(False, 12, 1000, goals_left=0) == "ended"
+    assert _stopped(True, 12, 1000, goals_left=0) == ""
