@@ -338,6 +338,19 @@ class TeamPlanner:
                     utility[j] = max(utility[j], float(pockets.get(goal.frontier_id, 0)))
         return utility
 
+    def elevated_work(self, floor: npt.NDArray[np.int8], elevated: npt.NDArray[np.int8]) -> int:
+        """MAV frontier and pocket goals of these maps, before any MAV's reach is known."""
+        team = self.team
+        frontier = mav_frontier_goals(
+            elevated,
+            self.geometry,
+            floor=floor,
+            spacing_m=team.mav_goal_spacing_m,
+            max_goals=team.max_mav_goals,
+        )
+        pockets = pocket_goals(floor, elevated, self.geometry, max_area_m2=team.max_pocket_m2)
+        return len(frontier) + len(pockets)
+
     def cell_of(self, robot: RobotState) -> tuple[int, int]:
         """The grid cell a robot stands on (clamped onto the grid)."""
         return self._ugv_cell(robot)

@@ -337,6 +337,35 @@ class ExplorationCoordinator:
             log.warning("no agent came back within %.0f s: stopping", timeout)
         return robots
 
+    def _elevated_work_without_mavs(self, cells: npt.NDArray[np.int8]) -> int:
+        """MAV goals left while every admitted MAV is gone (0 if a MAV is here, none was
+        ever admitted, or the elevated layer is done): the floor being done does not make
+        the run complete then (seen: a MAV paused past its lease, the run "completed" at
+        elevated coverage 0.12)."""
+        records = [r for r in self.agents.values() if r.kind == "mav" and r.epoch >= 0]
+        if not records or any(self._alive(r.agent_id) and r.ready for r in records):
+            return 0
+        return self.planner.elevated_work(cells, self._sent_elevated.cells)
+
+    def _await_mav(self, stopped: Callable[[], bool]) -> bool:
+        """Wait up to ``partition_timeout_s`` for a MAV to come back; whether one did."""
+        timeout = self.config.partition_timeout_s
+        log.warning(
+            "the floor is done but the elevated layer is not, and no MAV is here: waiting up "
+            "to %.0f s for one to come back",
+            timeout,
+        )
+
+        def back() -> bool:
+            return any(r.kind == "mav" for r in self._live())
+
+        if self.loop.pump(lambda: back() or stopped(), timeout) and back():
+            log.warning("a MAV is back: resuming")
+            return True
+        if not stopped():
+            log.warning("no MAV came back within %.0f s: ending the run, not completed", timeout)
+        return False
+
     def _broadcast_map(self, *, log_free: bool = True) -> None:
         delta = self._sent.delta(self.fusion.cells)
         self.bus.put(self._k_map, codec.encode(delta), "map")
@@ -347,7 +376,11 @@ class ExplorationCoordinator:
             self.bus.put(self._k_elevated, codec.encode(up), "map")
         if log_free:
             # A cell only rises in UNKNOWN < FREE < OCCUPIED: FREE in a delta was UNKNOWN.
-            self._newly_free.append(delta.indices[delta.values == FREE])
+            fresh = delta.indices[delta.values == FREE]
+            if len(self._newly_free) < len(self._mission_s):
+                self._newly_free.append(fresh)
+            else:  # the same iteration planned again (a MAV came back): one map state
+                self._newly_free[-1] = np.sort(np.concatenate([self._newly_free[-1], fresh]))
 
     def _status(self, state: RunState) -> CoordStatus:
         return CoordStatus(
@@ -461,7 +494,13 @@ class ExplorationCoordinator:
             self.build_times_s.append(plan.allocation.build_time_s)
             self.solve_times_s.append(plan.allocation.solve_time_s)
             if not plan.any_reachable:
-                completed = True
+                work = self._elevated_work_without_mavs(cells)
+                if not work:
+                    completed = True
+                    break
+                if self._await_mav(stopped):
+                    continue  # plan this iteration again, with the MAV back
+                goals_left = work
                 break
             if not plan.allocation.recall and all(
                 g is None or g in plan.watch_goals for g in plan.allocation.goal_of.values()

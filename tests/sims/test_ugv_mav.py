@@ -145,3 +145,60 @@ def test_a_mav_whose_only_ugv_is_killed_waits_and_resumes(tmp_path: Path) -> Non
     flat = result.elevated_cells.reshape(-1)
     for delta in mapped:
         assert bool(np.all(flat[delta.indices] >= delta.values))
+
+
+@pytest.mark.timeout(240)
+def test_a_paused_mav_is_waited_for_while_the_elevated_layer_is_unfinished(
+    tmp_path: Path,
+) -> None:
+    """SIGSTOP the MAV of a 1 UGV + 1 MAV process fleet: it is dropped after its lease and
+    the UGV finishes the floor alone, but the coordinator does not call the run completed
+    with desks unmapped (it did: elevated coverage 0.12); it waits, the MAV resumes and
+    rejoins, and the run completes with everything the MAV mapped in the final map."""
+    scenario = ExploreScenario(world="office_desks", ugvs=1, mavs=1, seed=0, fleet="mavstop")
+    world = scenario_world(scenario)
+    starts = agent_starts(scenario, world.ugv_occupancy())
+    endpoint = free_loopback_endpoint()
+    result_path = tmp_path / "result.npz"
+    coordinator = subprocess.Popen(coordinator_argv(scenario, endpoint, result_path))
+    agents = {a: subprocess.Popen(agent_argv(scenario, a, starts[a], endpoint)) for a in starts}
+    mapped: list[MapDelta] = []
+    try:
+        with Bus(BusConfig(mode="client", connect=(endpoint,))) as observer:
+            inbox = Inbox()
+            observer.subscribe("tandem/mavstop/agent/mav1/report", inbox, "report")
+            observer.subscribe("tandem/mavstop/agent/mav1/map", inbox, "map")
+            deadline = time.monotonic() + 120
+            while time.monotonic() < deadline:
+                env = inbox.get(1.0)
+                if env is not None and env.tag == "map":
+                    mapped.append(codec.decode(env.payload, MapDelta))
+                if (
+                    env is not None
+                    and env.tag == "report"
+                    and codec.decode(env.payload, Report).iteration >= 2
+                ):
+                    break
+            else:
+                pytest.fail("mav1 never reported iteration 2")
+            time.sleep(0.5)
+            mapped.extend(
+                codec.decode(e.payload, MapDelta) for e in inbox.drain() if e.tag == "map"
+            )
+            os.kill(agents["mav1"].pid, signal.SIGSTOP)
+            time.sleep(25)  # the UGV alone finishes the floor within this (about 12 s)
+            assert coordinator.poll() is None, "the run ended with the MAV away"
+            os.kill(agents["mav1"].pid, signal.SIGCONT)
+            assert coordinator.wait(timeout=180) == 0
+    finally:
+        for proc in [coordinator, *agents.values()]:
+            if proc.poll() is None:
+                os.kill(proc.pid, signal.SIGCONT)
+                proc.kill()
+            proc.wait()
+    result = load_result(result_path)
+    assert result.completed and result.agents["mav1"].drops >= 1
+    assert result.elevated_cells is not None and mapped
+    flat = result.elevated_cells.reshape(-1)
+    for delta in mapped:
+        assert bool(np.all(flat[delta.indices] >= delta.values))
