@@ -30,10 +30,14 @@ def test_exit_process_ends_with_mains_code_and_flushes_output() -> None:
 
 
 def test_every_console_script_ends_through_run() -> None:
-    """Each script's target is its module's ``run`` (the hard exit), not ``main``."""
+    """Each script starts in ``cli.entry`` and reaches its module's ``run`` (the hard exit)."""
+    from cli import entry
+
     scripts = tomllib.loads((REPO / "pyproject.toml").read_text())["project"]["scripts"]
     for name, target in scripts.items():
         module, _, function = target.partition(":")
-        assert function == "run", f"{name} -> {target}"
-        source = (REPO / (module.replace(".", "/") + ".py")).read_text()
-        assert "exit_process(main)" in source, module
+        assert module == "cli.entry", f"{name} -> {target}"
+        command = name.removeprefix("tandem-")
+        assert function == command and hasattr(entry, function), f"{name} -> {target}"
+        source = (REPO / "cli" / f"{command}.py").read_text()
+        assert "exit_process(main)" in source, command
