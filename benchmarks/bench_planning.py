@@ -29,7 +29,8 @@ import numpy as np
 import numpy.typing as npt
 from scipy.sparse.csgraph import dijkstra
 
-from coordinator.frontiers import FrontierTracker, find_frontiers
+from coordinator.frontier_tracker import FrontierTracker
+from coordinator.frontiers import find_frontiers
 from gridmap.coarse_planner import CoarsePlanner
 from gridmap.occupancy import OccupancyMap
 from gridmap.planning import GridPlanner, traversable

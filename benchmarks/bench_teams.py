@@ -39,13 +39,8 @@ from coordinator.team_graph import (
     pair_distances,
     ugv_visibility,
 )
-from coordinator.teams import (
-    MetisPartitioner,
-    TeamAssignment,
-    TeamFormationConfig,
-    cut_weight,
-    form_teams,
-)
+from coordinator.team_partition import MetisPartitioner, cut_weight
+from coordinator.teams import TeamAssignment, TeamFormationConfig, form_teams
 from coordinator.visibility import visibility_pairs
 from protocol.grid import GridGeometry
 

@@ -17,19 +17,20 @@ from typing import Protocol
 
 import numpy as np
 
+from coordinator.allocation_outcome import (
+    Allocation,
+    finish_allocation,
+    objective_value,
+    violations,
+)
 from coordinator.allocation_problem import (
     GOAL_KINDS,
     MAV_STATES,
-    Allocation,
     AllocationError,
     AllocationProblem,
     Goal,
-    ProblemTerms,
-    finish_allocation,
-    objective_value,
-    problem_terms,
-    violations,
 )
+from coordinator.allocation_terms import ProblemTerms, problem_terms
 from coordinator.incremental import IncrementalAllocator
 from coordinator.ip import IpAllocator
 

@@ -14,15 +14,9 @@ import math
 
 import numpy as np
 
-from coordinator.allocation_problem import (
-    Allocation,
-    AllocationError,
-    AllocationProblem,
-    ProblemTerms,
-    finish_allocation,
-    problem_terms,
-    violations,
-)
+from coordinator.allocation_outcome import Allocation, finish_allocation, violations
+from coordinator.allocation_problem import AllocationError, AllocationProblem
+from coordinator.allocation_terms import ProblemTerms, problem_terms
 
 __all__ = ["MAX_ALLOTMENTS", "brute_force_allocation"]
 

@@ -30,7 +30,8 @@ import numpy.typing as npt
 
 from coordinator.allocation import Allocation, AllocationProblem, Allocator, Goal
 from coordinator.errors import CoordinatorError
-from coordinator.frontiers import Frontier, FrontierTracker, find_frontiers
+from coordinator.frontier_tracker import FrontierTracker
+from coordinator.frontiers import Frontier, find_frontiers
 from gridmap.coarse_planner import CoarsePlanner
 from gridmap.distance import DistanceFields
 from gridmap.planning import GridPlanner, start_cell, traversable

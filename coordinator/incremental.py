@@ -22,13 +22,9 @@ import time
 
 import numpy as np
 
-from coordinator.allocation_problem import (
-    Allocation,
-    AllocationProblem,
-    ProblemTerms,
-    finish_allocation,
-    problem_terms,
-)
+from coordinator.allocation_outcome import Allocation, finish_allocation
+from coordinator.allocation_problem import AllocationProblem
+from coordinator.allocation_terms import ProblemTerms, problem_terms
 
 __all__ = ["IncrementalAllocator"]
 

@@ -10,7 +10,8 @@ from __future__ import annotations
 
 import math
 
-from coordinator.allocation_problem import Allocation, AllocationError, AllocationProblem
+from coordinator.allocation_outcome import Allocation
+from coordinator.allocation_problem import AllocationError, AllocationProblem
 from coordinator.ip_matrix import solve_matrix
 
 __all__ = ["IP_BACKENDS", "IpAllocator"]

@@ -22,13 +22,9 @@ import numpy as np
 import numpy.typing as npt
 from scipy import sparse
 
-from coordinator.allocation_problem import (
-    Allocation,
-    AllocationProblem,
-    ProblemTerms,
-    finish_allocation,
-    problem_terms,
-)
+from coordinator.allocation_outcome import Allocation, finish_allocation
+from coordinator.allocation_problem import AllocationProblem
+from coordinator.allocation_terms import ProblemTerms, problem_terms
 
 __all__ = ["MatrixModel", "build_matrix", "solve_matrix"]
 

@@ -32,12 +32,9 @@ import numpy as np
 from cvxpy.atoms.affine.binary_operators import multiply
 from cvxpy.atoms.affine.sum import sum as cvx_sum
 
-from coordinator.allocation_problem import (
-    Allocation,
-    AllocationProblem,
-    finish_allocation,
-    problem_terms,
-)
+from coordinator.allocation_outcome import Allocation, finish_allocation
+from coordinator.allocation_problem import AllocationProblem
+from coordinator.allocation_terms import problem_terms
 
 __all__ = ["solve_cvxpy"]
 

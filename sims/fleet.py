@@ -40,7 +40,7 @@ from coordinator.services.exploration import (
     RunResult,
 )
 from coordinator.services.result_io import load_result
-from coordinator.team_planning import TeamConfig
+from coordinator.team_config import TeamConfig
 from gridmap.occupancy import OccupancyMap
 from gridmap.planning import traversable
 from protocol.bus import Bus, BusConfig

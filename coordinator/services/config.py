@@ -8,7 +8,7 @@ from pathlib import Path
 
 from coordinator.errors import CoordinatorError
 from coordinator.exploration import ExplorationConfig
-from coordinator.team_planning import TeamConfig
+from coordinator.team_config import TeamConfig
 from protocol import keys
 from protocol.config import load_config
 from protocol.messages import is_world_id

@@ -29,7 +29,7 @@ import numpy as np
 import numpy.typing as npt
 
 from coordinator.exploration import IterationPlan, RobotState
-from coordinator.team_planning import MavStatus
+from coordinator.team_problem import MavStatus
 from gridmap.paths import cell_path_polyline
 from protocol.grid import GridGeometry
 

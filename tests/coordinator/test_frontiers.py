@@ -14,13 +14,8 @@ from hypothesis import strategies as st
 from scipy import ndimage
 
 from coordinator.errors import FrontierError
-from coordinator.frontiers import (
-    Frontier,
-    FrontierTracker,
-    cluster_cells,
-    find_frontiers,
-    frontier_mask,
-)
+from coordinator.frontier_tracker import FrontierTracker, cluster_cells
+from coordinator.frontiers import Frontier, find_frontiers, frontier_mask
 from gridmap.coarse_planner import CoarsePlanner
 from gridmap.planning import traversable
 from protocol.grid import FREE, OCCUPIED, UNKNOWN, GridGeometry

@@ -10,7 +10,9 @@ from coordinator.elevated_goals import air_map, mav_frontier_goals
 from coordinator.errors import CoordinatorError
 from coordinator.exploration import ExplorationConfig, RobotState
 from coordinator.services.team import MavTeam, natural_key
-from coordinator.team_planning import MavStatus, TeamConfig, TeamPlanner
+from coordinator.team_config import TeamConfig
+from coordinator.team_planning import TeamPlanner
+from coordinator.team_problem import MavStatus
 from coordinator.utility import floor_utility
 from protocol.grid import FREE, OCCUPIED, UNKNOWN, GridGeometry
 from protocol.messages import DETECTED

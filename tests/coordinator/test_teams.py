@@ -24,13 +24,8 @@ from coordinator.team_graph import (
     total_distance,
     ugv_visibility,
 )
-from coordinator.teams import (
-    MetisPartitioner,
-    TeamAssignment,
-    TeamFormationConfig,
-    cut_weight,
-    form_teams,
-)
+from coordinator.team_partition import MetisPartitioner, cut_weight
+from coordinator.teams import TeamAssignment, TeamFormationConfig, form_teams
 from gridmap.coarse_planner import CoarsePlanner
 from protocol.grid import FREE, OCCUPIED, GridGeometry
 
