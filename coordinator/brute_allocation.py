@@ -2,7 +2,7 @@
 
 Independent of both IP builds: it enumerates each agent's options (no goal, any goal it may
 take, for an active MAV rejoining any UGV), keeps the allotments that
-:func:`~coordinator.allocation_problem.violations` accepts and scores them with Eq. 6.
+:func:`~coordinator.allocation_outcome.violations` accepts and scores them with Eq. 6.
 Exponential: meant for tests on a handful of agents and goals.
 """
 

@@ -10,7 +10,7 @@ by :attr:`ExplorationConfig.planner` (registry :data:`PLANNERS`):
   whose length the coordinator costed);
 * ``"coarse"``: one distance field per robot on the block graph of
   :mod:`gridmap.coarse_planner`, kept up to date from the cells that changed, with frontiers
-  from :class:`~coordinator.frontiers.FrontierTracker` (docs/planning.md has the measurements).
+  from :class:`~coordinator.frontier_tracker.FrontierTracker` (docs/planning.md has the measurements).
 
 A planner object keeps its grids between iterations; :func:`plan_iteration` is the one-shot
 form.
