@@ -1,19 +1,29 @@
 """Cut separation for the undirected E-GTSP formulation of :mod:`gtsp_sym`.
 
-Cuts (Fischetti, Salazar and Toth 1997, §1, generalized subtour elimination), each returned
-as a vertex set ``S`` (a boolean mask) and the cluster ``l`` of its right-hand side:
+Every cut is a generalized subtour elimination constraint (GSEC; Fischetti, Salazar and
+Toth 1997, §2) on a vertex set ``S`` and two distinct clusters ``C_l``, ``C_h``:
 
-* fractional points: fix a source cluster ``C_h``; for each other cluster ``C_l`` a max
-  flow from ``C_h`` to a sink joined to each ``v ∈ C_l`` with capacity ``2 y_v`` finds the
-  set ``S`` (sink side, disjoint from ``C_h``) minimising ``x(δ(S)) + 2 y(C_l \\ S)``; it is
-  below ``2 = 2 y(C_l)`` exactly when ``x(δ(S)) >= 2 y(S ∩ C_l)`` is violated;
-* integer points: each subtour gives the union ``W`` of the clusters it visits, and
-  ``x(δ(W)) >= 2 y(C_l)`` for any cluster ``C_l ⊆ W`` (some cluster lies wholly outside);
+    ``x(δ(S)) >= 2 (y(S ∩ C_l) + y(C_h \\ S) - 1) = 2 y(S ∩ C_l) - 2 y(S ∩ C_h)``
+
+(the equality by ``y(C_h) = 1``). A tour whose vertex of ``C_l`` lies in ``S`` and whose
+vertex of ``C_h`` does not crosses ``δ(S)`` at least twice; otherwise the right-hand side is
+at most 0. With ``S ∩ C_h = ∅`` this is ``x(δ(S)) >= 2 y(S ∩ C_l)``, and with
+``S ⊇ C_l`` too the cluster cut ``x(δ(S)) >= 2``. For a given ``S`` the strongest pair is
+``l`` of largest ``y(S ∩ C_l)`` and ``h`` of smallest ``y(S ∩ C_h)``; each cut found is
+lifted to that pair. Separation:
+
+* fractional points, exactly: for a pair ``(h, l)``, a max flow from a source joined to
+  each ``v ∈ C_h`` with capacity ``2 y_v`` to a sink joined to each ``v ∈ C_l`` with
+  capacity ``2 y_v`` has the minimum ``x(δ(S)) + 2 y(S ∩ C_h) + 2 y(C_l \\ S)`` over all
+  ``S`` (the sink side), which is below ``2`` exactly when the GSEC of ``(S, l, h)`` is
+  violated. Pairs are symmetric (the complement of ``S`` swaps ``h`` and ``l``), so the
+  separator runs unordered pairs, several source clusters per call, until it has enough
+  cuts or has tried every pair;
+* integer points: each subtour gives the union ``W`` of the clusters it visits and the
+  cluster cut ``x(δ(W)) >= 2``;
 * any point, before the max flows: each connected component ``S`` of the support graph
-  (edges with ``x_e > 0``) has ``x(δ(S)) = 0``, so the cut of ``S`` and the cluster ``C_l``
-  of largest ``y(S ∩ C_l)`` is violated when some cluster lies wholly outside ``S``; the
-  union ``W`` of the clusters that ``S`` visits gives the cluster cut ``x(δ(W)) >= 2``
-  when ``W`` is not every vertex. One cheap pass yields a cut per component.
+  (edges with ``x_e > 0``) has ``x(δ(S)) = 0``, so its lifted cut is violated when ``S``
+  holds more of one cluster than of another.
 """
 
 from __future__ import annotations
@@ -22,16 +32,18 @@ from collections.abc import Sequence
 
 import numpy as np
 from numpy.typing import NDArray
+from ortools.graph.python import max_flow
 from scipy.sparse import csr_matrix
-from scipy.sparse.csgraph import breadth_first_order, connected_components, maximum_flow
+from scipy.sparse.csgraph import connected_components
 
 IntArray = NDArray[np.int64]
 FloatArray = NDArray[np.float64]
 BoolArray = NDArray[np.bool_]
-SetCut = tuple[BoolArray, int]
+#: ``(S, l, h)``: the row ``x(δ(S)) - 2 y(S ∩ C_l) + 2 y(S ∩ C_h) >= 0``.
+SetCut = tuple[BoolArray, int, int]
 _EPS = 1e-6
-_SCALE = 1_000_000  # scipy max flow needs integer capacities: x is scaled and rounded
-_SOURCES = 3  # source clusters tried in turn while no cut is found
+_MIN_VIOLATION = 1e-4
+_SCALE = 1_000_000  # the max flow needs integer capacities: x and y are scaled and rounded
 
 
 def components(eu: IntArray, ev: IntArray) -> list[tuple[int, ...]]:
@@ -58,31 +70,52 @@ def components(eu: IntArray, ev: IntArray) -> list[tuple[int, ...]]:
     return out
 
 
-def set_violation(
-    side: BoolArray,
-    cluster: Sequence[int],
+def cut_violation(
+    cut: SetCut,
+    clusters: Sequence[Sequence[int]],
     edges: tuple[IntArray, IntArray],
     x: FloatArray,
     y: FloatArray,
 ) -> float:
-    """``2 y(S ∩ C_l) - x(δ(S))``: positive when the cut is violated."""
+    """``2 y(S ∩ C_l) - 2 y(S ∩ C_h) - x(δ(S))``: positive when the cut is violated."""
+    side, cl, ch = cut
     eu, ev = edges
     cross = float(x[side[eu] != side[ev]].sum())
-    inside = [v for v in cluster if side[v]]
-    return 2.0 * float(y[inside].sum()) - cross
+    gain = sum(float(y[v]) for v in clusters[cl] if side[v])
+    loss = sum(float(y[v]) for v in clusters[ch] if side[v])
+    return 2.0 * (gain - loss) - cross
 
 
 class SymCutSeparator:
-    """Separation routines bound to one instance's clusters."""
+    """Separation routines bound to one instance's clusters.
 
-    def __init__(self, n: int, clusters: Sequence[Sequence[int]]) -> None:
+    Attributes:
+        max_cuts: a fractional round stops looking once it has this many cuts.
+    """
+
+    def __init__(self, n: int, clusters: Sequence[Sequence[int]], max_cuts: int = 0) -> None:
         self.n = n
         self.clusters = [list(c) for c in clusters]
         self.owner = np.full(n, -1)
         for k, c in enumerate(self.clusters):
             self.owner[c] = k
-        order = sorted(range(len(self.clusters)), key=lambda k: len(self.clusters[k]))
-        self.sources = order[:_SOURCES]
+        self.max_cuts = max_cuts if max_cuts > 0 else max(8, n // 2)
+        self._next_source = 0  # source clusters rotate between rounds
+
+    def lift(self, side: BoolArray, y: FloatArray) -> SetCut | None:
+        """The strongest GSEC of ``side`` at ``y`` (``None`` when every pair is trivial).
+
+        ``side`` is first normalised to the side without vertex 0, so that a set and its
+        complement (the same ``δ(S)``) give the same row.
+        """
+        if side[0]:
+            side = ~side
+        member = side & (self.owner >= 0)
+        mass = np.bincount(self.owner[member], weights=y[member], minlength=len(self.clusters))
+        cl, ch = int(np.argmax(mass)), int(np.argmin(mass))
+        if mass[cl] <= mass[ch]:
+            return None
+        return side, cl, ch
 
     def integer(self, comps: list[tuple[int, ...]]) -> list[SetCut]:
         """One cluster-union cut per subtour of an integer solution."""
@@ -90,7 +123,11 @@ class SymCutSeparator:
         for cyc in comps:
             ks = {int(self.owner[v]) for v in cyc}
             if len(ks) < len(self.clusters):
-                cuts.append((np.isin(self.owner, list(ks)), min(ks)))
+                union = np.isin(self.owner, list(ks))
+                ones = np.where(union, 1.0, 0.0)
+                cut = self.lift(union, ones)
+                if cut is not None:
+                    cuts.append(cut)
         return cuts
 
     def support(self, eu: IntArray, ev: IntArray, x: FloatArray, y: FloatArray) -> list[SetCut]:
@@ -102,79 +139,128 @@ class SymCutSeparator:
         if n_comp == 1:
             return []
         visited = y > _EPS
+        return self.violated(
+            [label == comp for comp in np.unique(label[visited]).tolist()], eu, ev, x, y
+        )
+
+    def violated(
+        self, sides: list[BoolArray], eu: IntArray, ev: IntArray, x: FloatArray, y: FloatArray
+    ) -> list[SetCut]:
+        """The lifted cuts of ``sides`` that ``(x, y)`` violates, one per distinct set."""
         cuts: list[SetCut] = []
         seen: set[bytes] = set()
-        for comp in np.unique(label[visited]).tolist():
-            side = label == comp
-            ks = np.unique(self.owner[side & visited])
-            mass = [float(y[[v for v in self.clusters[k] if side[v]]].sum()) for k in ks]
-            union = np.isin(self.owner, ks)
-            candidates: list[SetCut] = [(side, int(ks[int(np.argmax(mass))]))]
-            if not union.all():
-                candidates.append((union, int(ks[0])))
-            for cand, cl in candidates:
-                key = cand.tobytes()
-                if key in seen or not self._outside_cluster(cand):
-                    continue
-                if set_violation(cand, self.clusters[cl], (eu, ev), x, y) > 1e-4:
-                    seen.add(key)
-                    cuts.append((cand, cl))
+        for side in sides:
+            cut = self.lift(side, y)
+            if cut is None:
+                continue
+            key = cut[0].tobytes()
+            if key in seen:
+                continue
+            seen.add(key)
+            if cut_violation(cut, self.clusters, (eu, ev), x, y) > _MIN_VIOLATION:
+                cuts.append(cut)
         return cuts
 
-    def _outside_cluster(self, side: BoolArray) -> bool:
-        """Whether some cluster lies wholly outside ``side`` (the cuts need one)."""
-        return any(not side[c].any() for c in self.clusters)
-
     def fractional(self, eu: IntArray, ev: IntArray, x: FloatArray, y: FloatArray) -> list[SetCut]:
-        """Violated set cuts of the LP point ``(x, y)`` over edges ``(eu, ev)``.
+        """Violated GSECs of the LP point ``(x, y)`` over edges ``(eu, ev)``.
 
-        The support components come first; the max flows run only when they give none.
+        Cheap families first: the connected components of the support graph and the exact
+        cluster cuts of the shrunk cluster graph (on 40d198 these lift the root bound from
+        7.8k to 10.2k within 3 s); the pair max flows run only when these give fewer than
+        ``max_cuts / 4``.
         """
         cuts = self.support(eu, ev, x, y)
-        if cuts:
+        cuts = self._merge(cuts, self.violated(self.cluster_sides(eu, ev, x), eu, ev, x, y))
+        if len(cuts) >= self.max_cuts // 4:
             return cuts
-        for h in self.sources:
-            cuts = self._flow_cuts(h, eu, ev, x, y)
-            if cuts:
-                return cuts
-        return []
+        return self._merge(cuts, self.flow_cuts(eu, ev, x, y))
 
-    def _flow_cuts(
-        self, h: int, eu: IntArray, ev: IntArray, x: FloatArray, y: FloatArray
-    ) -> list[SetCut]:
-        n = self.n
+    @staticmethod
+    def _merge(a: list[SetCut], b: list[SetCut]) -> list[SetCut]:
+        seen = {c[0].tobytes() for c in a}
+        return a + [c for c in b if c[0].tobytes() not in seen]
+
+    def cluster_sides(self, eu: IntArray, ev: IntArray, x: FloatArray) -> list[BoolArray]:
+        """Unions ``W`` of clusters with ``x(δ(W)) < 2``, by max flow on the cluster graph.
+
+        Shrinking each cluster to one node gives a graph of ``k`` nodes whose edge
+        ``(a, b)`` carries ``x(E(C_a, C_b))``; a minimum cut between cluster 0 and each
+        other cluster below 2 is a violated cluster cut (the GSEC with ``S = W``).
+        """
+        k = len(self.clusters)
+        a, b = self.owner[eu], self.owner[ev]
+        keep = (x > _EPS) & (a >= 0) & (b >= 0)
+        if not keep.any():
+            return []
+        lo, hi = np.minimum(a[keep], b[keep]), np.maximum(a[keep], b[keep])
+        load = np.zeros((k, k))
+        np.add.at(load, (lo, hi), x[keep])
+        iu, ju = np.nonzero(load > _EPS)
+        cap = np.rint(load[iu, ju] * _SCALE).astype(np.int64)
+        flow = max_flow.SimpleMaxFlow()
+        flow.add_arcs_with_capacity(
+            np.concatenate([iu, ju]).astype(np.int64),
+            np.concatenate([ju, iu]).astype(np.int64),
+            np.concatenate([cap, cap]),
+        )
+        need = 2 * _SCALE - int(_MIN_VIOLATION * _SCALE)
+        sides: list[BoolArray] = []
+        seen: set[bytes] = set()
+        for t in range(1, k):
+            if flow.solve(0, t) != flow.OPTIMAL or flow.optimal_flow() >= need:
+                continue
+            sink = np.asarray(flow.get_sink_side_min_cut(), dtype=np.int64)
+            side = np.isin(self.owner, sink)
+            key = side.tobytes()
+            if key not in seen:
+                seen.add(key)
+                sides.append(side)
+        return sides
+
+    def flow_cuts(self, eu: IntArray, ev: IntArray, x: FloatArray, y: FloatArray) -> list[SetCut]:
+        """Exact GSEC separation by one max flow per cluster pair (see the module text).
+
+        Source clusters are taken in turn, starting where the previous call stopped, until
+        ``max_cuts`` distinct violated sets are found or every pair has been tried.
+        """
+        n, k = self.n, len(self.clusters)
         src, snk = n, n + 1
         sup = np.flatnonzero(x > _EPS)
         cap = np.rint(x[sup] * _SCALE).astype(np.int64)
-        base_u = np.concatenate([eu[sup], ev[sup]])
-        base_v = np.concatenate([ev[sup], eu[sup]])
-        base_c = np.concatenate([cap, cap])
-        big = 4 * _SCALE
-        home = np.asarray(self.clusters[h])
-        cuts: list[SetCut] = []
+        flow = max_flow.SimpleMaxFlow()
+        flow.add_arcs_with_capacity(
+            np.concatenate([eu[sup], ev[sup]]),
+            np.concatenate([ev[sup], eu[sup]]),
+            np.concatenate([cap, cap]),
+        )
+        verts = np.arange(n, dtype=np.int64)
+        zero = np.zeros(n, dtype=np.int64)
+        out_arc = flow.add_arcs_with_capacity(np.full(n, src), verts, zero)
+        in_arc = flow.add_arcs_with_capacity(verts, np.full(n, snk), zero)
+        ycap = np.rint(2.0 * np.clip(y, 0.0, 1.0) * _SCALE).astype(np.int64)
+        need = 2 * _SCALE - int(_MIN_VIOLATION * _SCALE)
+        sides: list[BoolArray] = []
         seen: set[bytes] = set()
-        for k, c in enumerate(self.clusters):
-            if k == h:
-                continue
-            tgt = np.asarray(c)
-            u = np.concatenate([base_u, np.full(home.size, src), tgt])
-            v = np.concatenate([base_v, home, np.full(tgt.size, snk)])
-            w = np.concatenate([base_c, np.full(home.size, big), np.rint(2 * y[tgt] * _SCALE)])
-            g = csr_matrix((w.astype(np.int64), (u, v)), shape=(n + 2, n + 2))
-            g.sum_duplicates()
-            g = csr_matrix(g, dtype=np.int32)
-            res = maximum_flow(g, src, snk)
-            if res.flow_value >= 2 * _SCALE - 1000:
-                continue
-            residual = g - res.flow
-            residual.data[residual.data < 0] = 0
-            residual.eliminate_zeros()
-            near = breadth_first_order(residual, src, directed=True, return_predecessors=False)
-            side = np.ones(n, dtype=bool)
-            side[near[near < n]] = False
-            key = side.tobytes()
-            if key in seen or set_violation(side, c, (eu, ev), x, y) <= 1e-4:
-                continue
-            seen.add(key)
-            cuts.append((side, k))
-        return cuts
+        start = self._next_source
+        for step in range(k - 1):
+            h = (start + step) % k
+            home = np.asarray(self.clusters[h], dtype=np.int64)
+            flow.set_arcs_capacity(out_arc[home], ycap[home])
+            for off in range(1, k - step):  # unordered pairs: each (h, l) once per sweep
+                tgt = np.asarray(self.clusters[(h + off) % k], dtype=np.int64)
+                flow.set_arcs_capacity(in_arc[tgt], ycap[tgt])
+                status = flow.solve(src, snk)
+                if status == flow.OPTIMAL and flow.optimal_flow() < need:
+                    sink = np.asarray(flow.get_sink_side_min_cut(), dtype=np.int64)
+                    side = np.zeros(n, dtype=bool)
+                    side[sink[sink < n]] = True
+                    key = side.tobytes()
+                    if key not in seen:
+                        seen.add(key)
+                        sides.append(side)
+                flow.set_arcs_capacity(in_arc[tgt], zero[: tgt.size])
+            flow.set_arcs_capacity(out_arc[home], zero[: home.size])
+            if len(sides) >= self.max_cuts:
+                self._next_source = (h + 1) % k
+                break
+        return self.violated(sides, eu, ev, x, y)

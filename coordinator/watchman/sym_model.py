@@ -57,13 +57,16 @@ class SymModel:
         self.sep = SymCutSeparator(n, inst.clusters)
         self.col_edge: list[int] = []  # model column n + j holds global edge col_edge[j]
         self.in_model = np.zeros(self.eu.size, dtype=bool)
-        # Rows after the n + k base rows: a vertex mask each, whose edge coefficients are
-        # 1 on the edges inside the mask (``inside``) or crossing it.
+        # Rows after the n + k base rows: vertex masks (terms x n) each, whose edge
+        # coefficients are the number of masks with the edge inside (``inside``) or
+        # crossing; ``upper``: the row is ``<= rhs`` (else ``>= rhs``).
         self.sides: list[NDArray[np.bool_]] = []
         self.inside: list[bool] = []
         self.rhs: list[float] = []  # the bound that the row's dual multiplies
-        self.vertex_edge_rows: set[tuple[int, int]] = set()
-        self.row_key: list[tuple[int, int] | None] = []  # vertex-edge rows: (column, vertex)
+        self.upper: list[bool] = []
+        self.permanent: list[bool] = []  # never dropped (the cluster-pair rows)
+        self.vertex_cluster_rows: set[tuple[int, int]] = set()
+        self.row_key: list[tuple[int, int] | None] = []  # vertex-cluster rows: (vertex, cluster)
         h = highspy.Highs()  # type: ignore[no-untyped-call]  # highspy ships no stubs
         h.setOptionValue("output_flag", False)
         h.setOptionValue("presolve", "off")  # keep the basis between cutting-plane rounds
@@ -118,9 +121,9 @@ class SymModel:
         base = self.n + self.k
         for j in range(edges.size):
             starts.append(len(idx))
-            rows = [int(u[j]), int(v[j]), *(base + np.flatnonzero(crossing[:, j])).tolist()]
-            idx.extend(rows)
-            val.extend([1.0] * len(rows))
+            hit = np.flatnonzero(crossing[:, j])
+            idx.extend([int(u[j]), int(v[j]), *(base + hit).tolist()])
+            val.extend([1.0, 1.0, *crossing[hit, j].tolist()])
         self.h.addCols(
             edges.size,
             self.cost[edges],
@@ -134,16 +137,34 @@ class SymModel:
         self.col_edge.extend(edges.tolist())
         self.in_model[edges] = True
 
-    def _coefs(self, u: IntArray, v: IntArray, rows: IntArray | None = None) -> NDArray[np.float64]:
+    def _coefs(self, u: IntArray, v: IntArray) -> NDArray[np.float64]:
         """Coefficients (rows x edges) of edges ``uv`` in the rows after the base rows."""
         if not self.sides:
             return np.zeros((0, u.size))
-        masks = np.array(self.sides)
-        ins = np.array(self.inside)
-        if rows is not None:
-            masks, ins = masks[rows], ins[rows]
+        row_of, masks, ins = self._terms(np.arange(len(self.sides)))
         mu, mv = masks[:, u], masks[:, v]
-        return np.where(ins[:, None], mu & mv, mu != mv).astype(np.float64)
+        per_term = np.where(ins[:, None], mu & mv, mu != mv).astype(np.float64)
+        out = np.zeros((len(self.sides), u.size))
+        np.add.at(out, row_of, per_term)
+        return out
+
+    def _terms(self, rows: IntArray) -> tuple[IntArray, NDArray[np.bool_], NDArray[np.bool_]]:
+        """Every mask of ``rows``: its position in ``rows``, the mask, inside or crossing."""
+        row_of = np.concatenate(
+            [np.full(self.sides[r].shape[0], i) for i, r in enumerate(rows.tolist())]
+        )
+        masks = np.concatenate([self.sides[r] for r in rows.tolist()])
+        ins = np.array([self.inside[r] for r in rows.tolist()])[row_of]
+        return row_of.astype(np.int64), masks, ins
+
+    def _add_row_meta(
+        self, masks: NDArray[np.bool_], *, inside: bool, rhs: float, upper: bool
+    ) -> None:
+        self.sides.append(masks.reshape(-1, self.n))
+        self.inside.append(inside)
+        self.rhs.append(rhs)
+        self.upper.append(upper)
+        self.permanent.append(False)
 
     def add_pair_rows(self) -> None:
         """``x(E(C_a, C_b)) <= 1`` for every pair of clusters joined by a model edge.
@@ -161,44 +182,63 @@ class SymModel:
         for (ka, kb), js in sorted(pairs.items()):
             cols = np.array(js, dtype=np.int32) + self.n
             self.h.addRow(-_INF, 1.0, cols.size, cols, np.ones(cols.size))
-            self.sides.append((self.owner == ka) | (self.owner == kb))
-            self.inside.append(True)
-            self.rhs.append(1.0)
+            self._add_row_meta(
+                (self.owner == ka) | (self.owner == kb), inside=True, rhs=1.0, upper=True
+            )
+            self.permanent[-1] = True
             self.row_key.append(None)
 
     def add_set_cuts(self, cuts: list[SetCut]) -> None:
-        """Rows ``x(δ(S)) - 2 y(S ∩ C_l) >= 0`` over the edges in the model."""
+        """Rows ``x(δ(S)) - 2 y(S ∩ C_l) + 2 y(S ∩ C_h) >= 0`` over the edges in the model."""
         if not cuts:
             return
         ge = np.asarray(self.col_edge, dtype=np.int64)
-        for side, cl in cuts:
+        for side, cl, ch in cuts:
             cross = np.flatnonzero(side[self.eu[ge]] != side[self.ev[ge]]) + self.n
-            ys = [v for v in self.inst.clusters[cl] if side[v]]
-            cols = np.array([*cross.tolist(), *ys], dtype=np.int32)
-            coefs = np.array([1.0] * cross.size + [-2.0] * len(ys))
+            gain = [v for v in self.inst.clusters[cl] if side[v]]
+            loss = [v for v in self.inst.clusters[ch] if side[v]]
+            cols = np.array([*cross.tolist(), *gain, *loss], dtype=np.int32)
+            coefs = np.array([1.0] * cross.size + [-2.0] * len(gain) + [2.0] * len(loss))
             self.h.addRow(0.0, _INF, cols.size, cols, coefs)
-            self.sides.append(side)
-            self.inside.append(False)
-            self.rhs.append(0.0)
+            self._add_row_meta(side, inside=False, rhs=0.0, upper=False)
             self.row_key.append(None)
 
-    def _add_vertex_edge_rows(self, x: NDArray[np.float64], y: NDArray[np.float64]) -> int:
-        """Violated ``x_uv <= y_u`` (no new column ever enters one: coefficient 0 there)."""
+    def _vertex_cluster_load(self, x: NDArray[np.float64]) -> NDArray[np.float64]:
+        """``x(E(v, C_l))`` for every vertex ``v`` and cluster ``l`` (an ``n x k`` array)."""
         ge = np.asarray(self.col_edge, dtype=np.int64)
+        u, v = self.eu[ge], self.ev[ge]
+        load = np.zeros((self.n, self.k))
+        np.add.at(load, (u, self.owner[v]), x)
+        np.add.at(load, (v, self.owner[u]), x)
+        return load
+
+    def _add_vertex_cluster_rows(self, x: NDArray[np.float64], y: NDArray[np.float64]) -> int:
+        """Violated ``x(E(v, C_l)) <= y_v``.
+
+        With three or more clusters a tour visiting ``v`` joins it to at most one vertex
+        of ``C_l`` (two would close a cycle of two clusters); it is the GSEC of
+        ``S = {v} ∪ C_l`` and dominates ``x_uv <= y_v``. Stored as an inside row of the
+        mask ``{v} ∪ C_l`` (no edge joins two vertices of one cluster).
+        """
+        if self.k < 3:
+            return 0
+        over = self._vertex_cluster_load(x) - y[:, None] > 1e-4
         added = 0
-        for ends in (self.eu[ge], self.ev[ge]):
-            for j in np.flatnonzero(x > y[ends] + 1e-4).tolist():
-                if (j, int(ends[j])) in self.vertex_edge_rows:
-                    continue
-                self.vertex_edge_rows.add((j, int(ends[j])))
-                # Keep the row count of set cuts aligned: these rows never cross an edge.
-                self.sides.append(np.zeros(self.n, dtype=bool))
-                self.inside.append(False)
-                self.rhs.append(0.0)
-                self.row_key.append((j, int(ends[j])))
-                cols = np.array([self.n + j, int(ends[j])], dtype=np.int32)
-                self.h.addRow(-_INF, 0.0, 2, cols, np.array([1.0, -1.0]))
-                added += 1
+        for v, cl in zip(*np.nonzero(over), strict=True):
+            key = (int(v), int(cl))
+            if key in self.vertex_cluster_rows:
+                continue
+            self.vertex_cluster_rows.add(key)
+            mask = self.owner == cl
+            mask[key[0]] = True
+            ge = np.asarray(self.col_edge, dtype=np.int64)
+            cols = np.flatnonzero(mask[self.eu[ge]] & mask[self.ev[ge]]) + self.n
+            self._add_row_meta(mask, inside=True, rhs=0.0, upper=True)
+            self.row_key.append(key)
+            idx = np.array([*cols.tolist(), key[0]], dtype=np.int32)
+            coefs = np.array([1.0] * cols.size + [-1.0])
+            self.h.addRow(-_INF, 0.0, idx.size, idx, coefs)
+            added += 1
         return added
 
     def _drop_slack_rows(self) -> None:
@@ -214,8 +254,8 @@ class SymModel:
         act = np.asarray(sol.row_value)[base:]
         dual = np.asarray(sol.row_dual)[base:]
         rhs = np.asarray(self.rhs)
-        slack = np.where(np.asarray([k is None for k in self.row_key]), act - rhs, -act)
-        pair = rhs > 0  # the cluster-pair rows stay
+        slack = np.where(np.asarray(self.upper), rhs - act, act - rhs)
+        pair = np.asarray(self.permanent)
         drop = np.flatnonzero((np.abs(dual) < 1e-9) & (slack > 1e-6) & ~pair)
         if drop.size == 0:
             return
@@ -226,15 +266,32 @@ class SymModel:
         for r in drop.tolist():
             key = self.row_key[r]
             if key is not None:
-                self.vertex_edge_rows.discard(key)
+                self.vertex_cluster_rows.discard(key)
         self.sides = [m for m, kp in zip(self.sides, keep, strict=True) if kp]
         self.inside = [m for m, kp in zip(self.inside, keep, strict=True) if kp]
         self.rhs = [m for m, kp in zip(self.rhs, keep, strict=True) if kp]
+        self.upper = [m for m, kp in zip(self.upper, keep, strict=True) if kp]
+        self.permanent = [m for m, kp in zip(self.permanent, keep, strict=True) if kp]
         self.row_key = [m for m, kp in zip(self.row_key, keep, strict=True) if kp]
 
     def _limit(self, seconds: float) -> None:
         """Let the next run take ``seconds`` (HiGHS's limit counts its total run time)."""
         self.h.setOptionValue("time_limit", float(self.h.getRunTime()) + max(1e-3, seconds))
+
+    def _row_prices(self, mu: NDArray[np.float64], rows: IntArray) -> NDArray[np.float64]:
+        """``Σ_r μ_r a_r,uv`` for every global edge ``uv`` over the cut rows ``rows``.
+
+        A crossing row has ``a_uv = m_u + m_v - 2 m_u m_v`` and an inside row
+        ``a_uv = m_u m_v`` (``m`` its vertex mask), so the sum is two matrix products.
+        """
+        row_of, bool_masks, ins = self._terms(rows)
+        masks = bool_masks.astype(np.float64)
+        mu = mu[row_of]
+        cross_w = np.where(ins, 0.0, mu)
+        lin = cross_w @ masks
+        quad = masks.T @ ((np.where(ins, mu, -2.0 * mu))[:, None] * masks)
+        out: NDArray[np.float64] = lin[self.eu] + lin[self.ev] + quad[self.eu, self.ev]
+        return out
 
     def duals(self) -> tuple[float, NDArray[np.float64]]:
         """Lagrangian bound and reduced cost of every global edge from the LP duals.
@@ -251,10 +308,10 @@ class SymModel:
         mu = dual[self.n + self.k :]
         live = np.flatnonzero(np.abs(mu) > 1e-12)
         if live.size:
-            red -= mu[live] @ self._coefs(self.eu, self.ev, live)
+            red -= self._row_prices(mu[live], live)
         col_dual = np.asarray(sol.col_dual)
         ge = np.asarray(self.col_edge, dtype=np.int64)
-        red[ge] = col_dual[self.n :]  # present edges: HiGHS's own (vertex-edge rows too)
+        red[ge] = col_dual[self.n :]  # present edges: HiGHS's own (vertex-cluster rows too)
         sigma = float(dual[self.n : self.n + self.k].sum()) + float(np.dot(mu, self.rhs))
         y_part = float(np.dot(np.minimum(col_dual[: self.n], 0.0), self.y_upper))
         lower = sigma + float(np.minimum(red, 0.0).sum()) + y_part
@@ -285,10 +342,11 @@ class SymModel:
             ge = np.asarray(self.col_edge, dtype=np.int64)
             cuts = self.sep.fractional(self.eu[ge], self.ev[ge], x, y)
             neg = np.flatnonzero((red < -1e-7) & ~self.in_model)
-            if cuts or np.any(x > np.minimum(y[self.eu[ge]], y[self.ev[ge]]) + 1e-4):
+            over = self.k >= 3 and bool(np.any(self._vertex_cluster_load(x) > y[:, None] + 1e-4))
+            if cuts or over:
                 self._drop_slack_rows()  # reads this round's solution, so before adding
                 self.add_set_cuts(cuts)
-                self._add_vertex_edge_rows(x, y)
+                self._add_vertex_cluster_rows(x, y)
             elif neg.size == 0:
                 break
             # Pricing every round keeps the Lagrangian bound close to the LP value.

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import csv
+import itertools
 from pathlib import Path
 
 import numpy as np
@@ -20,7 +21,7 @@ from coordinator.watchman import (
     route_cost,
 )
 from coordinator.watchman.gtsp_sym import SymmetricGtspSolver, symmetric_applicable
-from coordinator.watchman.sym_cuts import SymCutSeparator, components, set_violation
+from coordinator.watchman.sym_cuts import SymCutSeparator, components, cut_violation
 from tests.coordinator.watchman.conftest import partition_instance
 
 GTSP = Path(__file__).resolve().parents[3] / "tests" / "data" / "gtsp"  # see SOURCES.md
@@ -95,7 +96,7 @@ def test_integer_cut_separates_each_subtour() -> None:
     (cyc,) = components(eu[:3], ev[:3])
     assert sorted(cyc) == [0, 2, 5]
     comps = [(0, 2, 5), (3,)]
-    for side, _ in sep.integer(comps):
+    for side, _, _ in sep.integer(comps):
         crossing = [int(side[u] != side[v]) for u, v in [(0, 2), (2, 5), (5, 0)]]
         assert sum(crossing) == 0  # the subtour never leaves its cluster union
 
@@ -122,13 +123,13 @@ def test_support_component_cut_is_violated() -> None:
     y = np.array([1.0, 0.0, 1.0, 0.5, 0.5, 1.0])
     cuts = sep.support(eu, ev, x, y)
     assert cuts
-    for side, cl in cuts:
-        assert set_violation(side, clusters[cl], (eu, ev), x, y) > 0
+    for cut in cuts:
+        assert cut_violation(cut, clusters, (eu, ev), x, y) > 0
         for tour in [(0, 2, 3, 5), (1, 2, 4, 5), (0, 3, 2, 5)]:
             edges = np.array(tour), np.array(tour[1:] + tour[:1])
             ones = np.ones(len(tour))
             visit = np.isin(np.arange(6), tour).astype(float)
-            assert set_violation(side, clusters[cl], edges, ones, visit) <= 0
+            assert cut_violation(cut, clusters, edges, ones, visit) <= 0
 
 
 def test_connected_support_gives_no_component_cut() -> None:
@@ -137,3 +138,47 @@ def test_connected_support_gives_no_component_cut() -> None:
     eu, ev = np.array([0, 2, 3, 5]), np.array([2, 3, 5, 0])
     y = np.array([1.0, 0.0, 1.0, 1.0, 0.0, 1.0])
     assert sep.support(eu, ev, np.ones(4), y) == []
+
+
+def _tours(clusters: list[tuple[int, ...]]) -> list[tuple[int, ...]]:
+    """Every tour with one vertex per cluster (cluster 0 first), by enumeration."""
+    out: list[tuple[int, ...]] = []
+    for pick in itertools.product(*clusters):
+        for rest in itertools.permutations(pick[1:]):
+            out.append((pick[0], *rest))
+    return out
+
+
+@pytest.mark.parametrize("seed", range(6))
+def test_separated_cuts_hold_for_every_tour(seed: int) -> None:
+    """Every cut the separator finds at a random fractional point holds for every tour."""
+    rng = np.random.default_rng(seed)
+    clusters = [(0, 1), (2,), (3, 4), (5, 6), (7,)]
+    n = 8
+    sep = SymCutSeparator(n, clusters, max_cuts=10**6)
+    owner = np.array([0, 0, 1, 2, 2, 3, 3, 4])
+    iu, ju = np.triu_indices(n, 1)
+    keep = owner[iu] != owner[ju]
+    eu, ev = iu[keep].astype(np.int64), ju[keep].astype(np.int64)
+    x = rng.uniform(0, 1, eu.size) * (rng.uniform(0, 1, eu.size) < 0.4)
+    y = rng.dirichlet(np.ones(2), 5).ravel()[[0, 1, 2, 4, 5, 6, 7, 8]]
+    y[[2, 7]] = 1.0
+    cuts = sep.fractional(eu, ev, x, y) + sep.flow_cuts(eu, ev, x, y)
+    cuts += sep.violated(sep.cluster_sides(eu, ev, x), eu, ev, x, y)
+    assert cuts
+    for cut in cuts:
+        assert cut_violation(cut, clusters, (eu, ev), x, y) > 0
+        for tour in _tours(clusters):
+            edges = np.array(tour), np.array(tour[1:] + tour[:1])
+            visit = np.isin(np.arange(n), tour).astype(float)
+            assert cut_violation(cut, clusters, edges, np.ones(len(tour)), visit) <= 1e-9
+
+
+def test_cluster_cut_finds_two_cluster_cycles() -> None:
+    """Two cycles over disjoint cluster sets give a violated cluster-union cut."""
+    clusters = [(0,), (1,), (2,), (3,), (4,), (5,)]
+    sep = SymCutSeparator(6, clusters)
+    eu, ev = np.array([0, 1, 0, 3, 4, 3]), np.array([1, 2, 2, 4, 5, 5])
+    x = np.array([1.0, 1.0, 1.0, 1.0, 1.0, 1.0])
+    sides = sep.cluster_sides(eu, ev, x)
+    assert any(s.sum() == 3 for s in sides)
