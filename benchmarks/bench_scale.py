@@ -35,7 +35,8 @@ from pathlib import Path
 import numpy as np
 
 from coordinator.allocation import NearestAllocator
-from coordinator.exploration import ExplorationConfig, RobotState, make_planner
+from coordinator.exploration import ExplorationConfig, make_planner
+from coordinator.iteration_plan import RobotState
 from gridmap.occupancy import OccupancyMap
 from gridmap.replica import MapReplica, MapWriter
 from protocol.grid import FREE, OCCUPIED, UNKNOWN, GridGeometry

@@ -47,14 +47,8 @@ from coordinator.elevated_goals import (
     watch_goals,
 )
 from coordinator.errors import CoordinatorError
-from coordinator.exploration import (
-    CellPath,
-    ExplorationConfig,
-    IterationPlan,
-    IterationPlanner,
-    RobotState,
-    make_planner,
-)
+from coordinator.exploration import ExplorationConfig, make_planner
+from coordinator.iteration_plan import CellPath, IterationPlan, IterationPlanner, RobotState
 from coordinator.utility import floor_utility, footprint_utility
 from coordinator.visibility import visibility_pairs
 from gridmap.coarse_planner import CoarsePlanner

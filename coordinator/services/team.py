@@ -28,7 +28,7 @@ from dataclasses import dataclass, field
 import numpy as np
 import numpy.typing as npt
 
-from coordinator.exploration import IterationPlan, RobotState
+from coordinator.iteration_plan import IterationPlan, RobotState
 from coordinator.team_planning import MavStatus
 from gridmap.paths import cell_path_polyline
 from protocol.grid import GridGeometry

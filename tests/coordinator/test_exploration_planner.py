@@ -13,18 +13,13 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from coordinator.allocation import NearestAllocator
+from coordinator.coarse_iteration import CoarseIterationPlanner
 from coordinator.errors import CoordinatorError
-from coordinator.exploration import (
-    PLANNERS,
-    CoarseIterationPlanner,
-    ExactIterationPlanner,
-    ExplorationConfig,
-    RobotState,
-    _goals,
-    make_planner,
-    plan_iteration,
-)
+from coordinator.exact_iteration import ExactIterationPlanner
+from coordinator.exploration import PLANNERS, ExplorationConfig, make_planner, plan_iteration
 from coordinator.frontiers import Frontier, find_frontiers
+from coordinator.iteration_plan import RobotState
+from coordinator.staged_planner import frontier_goals as _goals
 from gridmap.planning import GridPlanner, start_cell, traversable
 from protocol.grid import UNKNOWN, GridGeometry
 from sims.laser import LaserConfig, LaserScanner

@@ -8,7 +8,8 @@ import pytest
 from coordinator.allocation import make_allocator, violations
 from coordinator.elevated_goals import air_map, mav_frontier_goals
 from coordinator.errors import CoordinatorError
-from coordinator.exploration import ExplorationConfig, RobotState
+from coordinator.exploration import ExplorationConfig
+from coordinator.iteration_plan import RobotState
 from coordinator.services.team import MavTeam, natural_key
 from coordinator.team_planning import MavStatus, TeamConfig, TeamPlanner
 from coordinator.utility import floor_utility

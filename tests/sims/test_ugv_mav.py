@@ -14,7 +14,7 @@ import numpy as np
 import pytest
 
 from coordinator.allocation import violations
-from coordinator.exploration import IterationPlan, RobotState
+from coordinator.iteration_plan import IterationPlan, RobotState
 from coordinator.services.exploration import ExplorationCoordinator
 from coordinator.services.result_io import load_result
 from coordinator.visibility import line_of_sight

@@ -12,11 +12,11 @@ import pytest
 from coordinator.allocation import NearestAllocator
 from coordinator.errors import CoordinatorError
 from coordinator.services.exploration import (
-    RESEND_AFTER_S,
     AgentRecord,
     CoordinatorConfig,
     ExplorationCoordinator,
 )
+from coordinator.services.orders import RESEND_AFTER_S
 from gridmap.replica import MAX_HELD_DELTAS
 from protocol import codec
 from protocol.errors import BusError

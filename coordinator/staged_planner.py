@@ -1,0 +1,138 @@
+"""The stages every iteration planner runs: grids, frontiers, goals, costs, allocation.
+
+The planners of :data:`coordinator.exploration.PLANNERS` differ in how they build their
+grids, find frontiers and cost paths; turning frontiers into goals (less the blacklisted
+ones), allocating on the cost matrix and timing the stages is the same for all of them and
+lives here, in :class:`StagedPlanner`.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from abc import ABC, abstractmethod
+from collections.abc import Callable, Sequence
+from typing import TYPE_CHECKING, Generic, TypeVar
+
+import numpy as np
+import numpy.typing as npt
+
+from coordinator.allocation import AllocationProblem, Allocator, Goal
+from coordinator.frontiers import Frontier
+from coordinator.iteration_plan import CellPath, IterationPlan, RobotState
+from protocol.grid import GridGeometry
+
+if TYPE_CHECKING:
+    from coordinator.exploration import ExplorationConfig
+
+__all__ = ["StagedPlanner", "frontier_goals"]
+
+#: What a planner's grids stage hands on to its frontier and costing stages.
+Grids = TypeVar("Grids")
+
+
+def frontier_goals(
+    frontiers: Sequence[Frontier],
+    geometry: GridGeometry,
+    blacklist_xy: Sequence[tuple[float, float]],
+    radius_m: float,
+) -> list[Goal]:
+    """The frontiers' goals, less those within ``radius_m`` of a blacklisted point."""
+    candidates = [
+        (frontier.id, cell, geometry.cell_to_world(*cell))
+        for frontier in frontiers
+        for cell in frontier.goals
+    ]
+    banned: npt.NDArray[np.bool_] = np.zeros(len(candidates), dtype=bool)
+    if candidates and blacklist_xy:
+        xy = np.array([c[2] for c in candidates])
+        black = np.asarray(blacklist_xy, dtype=np.float64)
+        gap = np.hypot(xy[:, None, 0] - black[None, :, 0], xy[:, None, 1] - black[None, :, 1])
+        banned = np.asarray((gap <= radius_m).any(axis=1))
+        # Decide pairs at the boundary with math.dist itself, as the rule is written.
+        for i in np.unique(np.argwhere(np.abs(gap - radius_m) <= 1e-9)[:, 0]):
+            banned[i] = any(math.dist(candidates[i][2], b) <= radius_m for b in blacklist_xy)
+    return [
+        Goal(frontier_id=fid, cell=cell, xy_m=xy_m)
+        for (fid, cell, xy_m), ban in zip(candidates, banned.tolist(), strict=True)
+        if not ban
+    ]
+
+
+def _timings(*marks: float) -> dict[str, float]:
+    parts = ("grids", "frontiers", "costing", "allocation")
+    return {name: b - a for name, a, b in zip(parts, marks, marks[1:], strict=False)}
+
+
+class StagedPlanner(ABC, Generic[Grids]):
+    """An iteration planner made of three stages: grids, frontiers and costing.
+
+    Subclasses implement the stages; :meth:`plan` runs them, adds the goals, allocates and
+    times each part (:attr:`IterationPlan.timings_s`).
+    """
+
+    def __init__(self, geometry: GridGeometry, config: ExplorationConfig) -> None:
+        self.geometry = geometry
+        self.config = config
+
+    @property
+    @abstractmethod
+    def planning_cell_m(self) -> float:
+        """Cell size (m) the costs are computed on."""
+
+    @abstractmethod
+    def _prepare(self, cells: npt.NDArray[np.int8]) -> Grids:
+        """The grids stage: whatever the frontier and costing stages need of this map."""
+
+    @abstractmethod
+    def _find_frontiers(self, cells: npt.NDArray[np.int8], grids: Grids) -> Sequence[Frontier]:
+        """The frontiers of this map."""
+
+    @abstractmethod
+    def _cost(
+        self, robots: Sequence[RobotState], goals: list[Goal], grids: Grids
+    ) -> tuple[npt.NDArray[np.float64], Callable[[int, tuple[int, int]], CellPath]]:
+        """The robots x goals path costs (inf: unreachable) and the plan's route (fine cells
+        from the robot of a row to a goal cell)."""
+
+    def plan(
+        self,
+        cells: npt.NDArray[np.int8],
+        robots: Sequence[RobotState],
+        *,
+        allocator: Allocator,
+        blacklist_xy: Sequence[tuple[float, float]] = (),
+        extra_goals: Sequence[Goal] = (),
+    ) -> IterationPlan:
+        """Frontiers, goals, the robots x goals cost matrix and the allocation for one map.
+
+        ``extra_goals`` are costed after the frontiers' goals (the team planner's places
+        from which a UGV watches a MAV, Eq. 7 of Dewan et al. 2013).
+        """
+        t0 = time.perf_counter()
+        grids = self._prepare(cells)
+        t1 = time.perf_counter()
+        frontiers = self._find_frontiers(cells, grids)
+        t2 = time.perf_counter()
+        goals = frontier_goals(
+            frontiers, self.geometry, blacklist_xy, self.config.blacklist_radius_m
+        )
+        goals.extend(extra_goals)
+        costs, route = self._cost(robots, goals, grids)
+        t3 = time.perf_counter()
+        problem = AllocationProblem(
+            robot_ids=tuple(r.agent_id for r in robots),
+            kinds=tuple(r.kind for r in robots),
+            goals=tuple(goals),
+            costs_m=costs,
+        )
+        allocation = allocator.allocate(problem)
+        t4 = time.perf_counter()
+        return IterationPlan(
+            frontiers=tuple(frontiers),
+            problem=problem,
+            allocation=allocation,
+            planning_cell_m=self.planning_cell_m,
+            timings_s=_timings(t0, t1, t2, t3, t4),
+            route=route,
+        )
