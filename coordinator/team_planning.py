@@ -37,14 +37,8 @@ from coordinator.elevated_goals import (
     watch_goals,
 )
 from coordinator.errors import CoordinatorError
-from coordinator.exploration import (
-    CellPath,
-    ExplorationConfig,
-    IterationPlan,
-    IterationPlanner,
-    RobotState,
-    make_planner,
-)
+from coordinator.exploration import ExplorationConfig, make_planner
+from coordinator.iteration_plan import CellPath, IterationPlan, IterationPlanner, RobotState
 from coordinator.team_config import TeamConfig
 from coordinator.team_problem import MavStatus, goal_utility, robot_cell, team_problem
 from gridmap.coarse_planner import CoarsePlanner

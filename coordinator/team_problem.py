@@ -24,7 +24,7 @@ import numpy.typing as npt
 
 from coordinator.allocation import AllocationProblem, Goal
 from coordinator.elevated_goals import POCKET_ID, pocket_sizes, unmapped_surface, walls
-from coordinator.exploration import RobotState
+from coordinator.iteration_plan import RobotState
 from coordinator.team_config import TeamConfig
 from coordinator.utility import floor_utility, footprint_utility
 from coordinator.visibility import visibility_pairs
