@@ -26,14 +26,10 @@ import sys
 import time
 from pathlib import Path
 
-from experiments.allocation import (
-    AllocationConfig,
-    RunOutcome,
-    RunSpec,
-    parse_counts,
-    run_experiment,
-    run_one,
-)
+from experiments.allocation import run_experiment
+from experiments.allocation_config import AllocationConfig, RunSpec, parse_counts
+from experiments.allocation_rows import RunOutcome
+from experiments.allocation_run import run_one
 from experiments.allocation_summary import compare, report, summarise
 from experiments.tables import as_dicts, write_rows
 from sims.worlds import DEMO_WORLD

@@ -33,7 +33,8 @@ from typing import Any
 from coordinator.exploration import ExplorationConfig
 from gridmap.map_server import save_map
 from sims.explore import explore
-from sims.fleet import ExploreScenario, run_in_process, run_processes
+from sims.fleet import run_in_process, run_processes
+from sims.scenario import ExploreScenario
 from sims.worlds import DEFAULT_WORLD, world_names
 
 BUDGET_S = 30.0

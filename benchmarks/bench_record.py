@@ -20,7 +20,7 @@ from pathlib import Path
 from cli.record import explore_recorded
 from recording import read_recording
 from sims.explore import explore
-from sims.fleet import ExploreScenario
+from sims.scenario import ExploreScenario
 
 BUDGET = 1.10
 

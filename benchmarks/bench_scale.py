@@ -84,7 +84,7 @@ def warehouse(cells: int, resolution_m: float = 0.03) -> OccupancyMap:
 
 def starts_for(truth: OccupancyMap, count: int, seed: int) -> list[tuple[float, float]]:
     """``count`` start points 0.6 m apart on open floor near a random cell."""
-    from sims.fleet import choose_starts
+    from sims.starts import choose_starts
 
     return choose_starts(truth, count, radius_m=0.2, rng=np.random.default_rng(seed))
 

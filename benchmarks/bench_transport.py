@@ -20,7 +20,8 @@ import time
 import zenoh
 
 from protocol import codec
-from protocol.bus import Bus, BusConfig, Inbox
+from protocol.bus import Bus, Inbox
+from protocol.bus_config import BusConfig
 from protocol.messages import Pose
 
 KEY = "tandem/bench/agent/u1/pose"

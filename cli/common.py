@@ -26,7 +26,7 @@ from coordinator.errors import CoordinatorError
 from gridmap.errors import GridMapError
 from gridmap.map_server import load_map
 from gridmap.occupancy import OccupancyMap
-from protocol.bus import MODES, BusConfig, Mode
+from protocol.bus_config import MODES, BusConfig, Mode
 from protocol.errors import ProtocolError
 
 __all__ = [

@@ -18,13 +18,9 @@ from pathlib import Path
 
 from cli.common import USER_ERRORS, HelpFormatter, check_out_dir, fail
 from coordinator.errors import CoordinatorError
-from experiments.allocation import (
-    AllocationConfig,
-    RunOutcome,
-    allocator_names,
-    parse_counts,
-    run_experiment,
-)
+from experiments.allocation import run_experiment
+from experiments.allocation_config import AllocationConfig, allocator_names, parse_counts
+from experiments.allocation_rows import RunOutcome
 from experiments.allocation_summary import compare, report, summarise
 from experiments.errors import ExperimentError
 from experiments.plots.allocation import (

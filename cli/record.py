@@ -29,12 +29,14 @@ from cli.common import (
 )
 from coordinator.services.exploration import IterationInfo
 from coordinator.services.summary import FloorCoverage
-from protocol.bus import BusConfig
+from protocol.bus_config import BusConfig
 from protocol.errors import ConnectInterruptedError
 from recording import ANY_FLEET, DEFAULT_LIVE_PORT, Recorder, RecordingError, run_recorder
 from sims.endpoints import free_loopback_endpoint
 from sims.explore import ExploreRun, Progress, scenario_truth
-from sims.fleet import ExploreScenario, resolve_starts, run_in_process
+from sims.fleet import run_in_process
+from sims.scenario import ExploreScenario
+from sims.starts import resolve_starts
 
 __all__ = ["build_parser", "explore_recorded", "main", "run"]
 

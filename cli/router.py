@@ -23,7 +23,8 @@ from cli.common import (
     flags_given,
     stop_on_signals,
 )
-from protocol.bus import Bus, BusConfig
+from protocol.bus import Bus
+from protocol.bus_config import BusConfig
 from protocol.errors import ConnectInterruptedError
 from protocol.keys import alive_key
 

@@ -36,7 +36,8 @@ from coordinator.allocation import ALLOCATORS
 from coordinator.services.exploration import RunResult
 from experiments.errors import ExperimentError
 from sims.errors import SimError
-from sims.fleet import ExploreScenario, FleetStoppedError
+from sims.fleet_errors import FleetStoppedError
+from sims.scenario import ExploreScenario
 from sims.worlds import DEMO_WORLD
 
 #: User errors of the simulation commands (exit 2, no traceback).
@@ -193,7 +194,7 @@ def _scenario(args: argparse.Namespace, argv: Sequence[str]) -> ExploreScenario:
         del changes["mavs"]
     scenario = dataclasses.replace(base, **changes)
     if args.mav == "auto" and args.config is None:
-        from sims.fleet import scenario_world
+        from sims.scenario import scenario_world
 
         furnished = scenario.furnish > 0 or bool(scenario_world(scenario).regions)
         scenario = dataclasses.replace(scenario, mavs=DEMO_MAVS if furnished else 0)

@@ -12,7 +12,7 @@ from __future__ import annotations
 import statistics
 from collections.abc import Iterable, Sequence
 
-from experiments.allocation import RunRow
+from experiments.allocation_rows import RunRow
 
 __all__ = ["TARGET_RATIO", "compare", "report", "summarise"]
 

@@ -27,19 +27,18 @@ from __future__ import annotations
 
 import math
 from collections.abc import Sequence
-from typing import Any
 
 import numpy as np
 import numpy.typing as npt
 from scipy import ndimage
 from scipy.sparse import csr_array
 
+from gridmap.coarse_cells import Rect, crossings, dirty_rects, fine_metric, label_parts
 from gridmap.errors import PlanningError
 
-__all__ = ["CoarseGraph", "block_cells_for", "fine_metric"]
+__all__ = ["CoarseGraph"]
 
 Window = tuple[slice, slice]
-Rect = tuple[int, int, int, int]  # block rows [by0, by1) x block columns [bx0, bx1)
 
 #: One chunk's adjacency: out-degree per id, then targets and weights in id order.
 Chunk = tuple[npt.NDArray[np.int32], npt.NDArray[np.int32], npt.NDArray[np.float64]]
@@ -47,31 +46,6 @@ Chunk = tuple[npt.NDArray[np.int32], npt.NDArray[np.int32], npt.NDArray[np.float
 #: Blocks per chunk (along a block row).
 _CHUNK = 32
 IntArray = npt.NDArray[np.int64]
-
-
-def block_cells_for(cell_m: float, resolution_m: float) -> int:
-    """Fine cells per block side for a wanted block size: the most cells that fit in
-    ``cell_m``, at least 1.
-
-    Raises:
-        PlanningError: the size is not a finite number > 0.
-    """
-    if not (math.isfinite(cell_m) and cell_m > 0):
-        raise PlanningError(f"planning_cell_m must be a finite number > 0, got {cell_m}")
-    return max(1, math.floor(cell_m / resolution_m + 1e-9))
-
-
-def fine_metric(
-    dx: npt.NDArray[np.floating[Any]] | npt.NDArray[np.integer[Any]],
-    dy: npt.NDArray[np.floating[Any]] | npt.NDArray[np.integer[Any]],
-    diagonal: npt.NDArray[np.bool_] | bool,
-) -> npt.NDArray[np.float64]:
-    """Length in cells of an offset on the fine grid: octile where diagonal moves are
-    possible, Manhattan where they are not (a part without a passable 2 x 2 square)."""
-    ax, ay = np.abs(dx), np.abs(dy)
-    octile = np.maximum(ax, ay) + (np.sqrt(2.0) - 1.0) * np.minimum(ax, ay)
-    result: npt.NDArray[np.float64] = np.where(diagonal, octile, ax + ay)
-    return result
 
 
 class CoarseGraph:
@@ -186,22 +160,22 @@ class CoarseGraph:
             fine = np.zeros(((by1 - by0) * k, (bx1 - bx0) * k), dtype=bool)
             src = passable[by0 * k : by1 * k, bx0 * k : bx1 * k]
             fine[: src.shape[0], : src.shape[1]] = src
-            labels = self._label(fine)
+            labels = label_parts(fine, k)
             self.part[(by0 + 1) * k : (by1 + 1) * k, (bx0 + 1) * k : (bx1 + 1) * k] = labels
             dirty[by0:by1, bx0 // _CHUNK : -(-bx1 // _CHUNK)] = True
         if not dirty.any():
             return
-        renumbered = _rects(dirty)
+        renumbered = dirty_rects(dirty)
         if not all(self._number(rect) for rect in renumbered):
             dirty[:] = True  # the id layout grew: renumber everything
-            renumbered = _rects(dirty)
+            renumbered = dirty_rects(dirty)
             for rect in renumbered:
                 self._number(rect)
         for rect in renumbered:
             self._shapes(rect)
         # Edges into renumbered chunks start up to one block away: one chunk around.
         ring = ndimage.binary_dilation(dirty, structure=np.ones((3, 3), dtype=bool))
-        for rect in _rects(ring):
+        for rect in dirty_rects(ring):
             self._edges(rect)
 
     def _chunk_rect(self, rect: Rect) -> Rect:
@@ -237,26 +211,6 @@ class CoarseGraph:
             block = by[extra] * self.bx_count + bx[extra]
             result[extra] = self.extra_id[block, part[extra] - 2]
         return result
-
-    def _label(self, fine: npt.NDArray[np.bool_]) -> npt.NDArray[np.int16]:
-        """Part numbers of a block-aligned window: 4-connected pieces of each block."""
-        k = self.k
-        rows, cols = fine.shape[0] // k, fine.shape[1] // k
-        cells = fine.reshape(rows, k, cols, k)
-        parts = fine.astype(np.int16)
-        count = cells.sum(axis=(1, 3))
-        pby, pbx = np.nonzero((count > 0) & (count < k * k))
-        if pby.size:
-            # Stack the partial blocks with an empty row between them and label them at once;
-            # labels come in raster order, so a block's pieces have consecutive labels.
-            stack = np.zeros((pby.size, k + 1, k), dtype=bool)
-            stack[:, :k, :] = cells[pby, :, pbx, :]
-            labels, _ = ndimage.label(stack.reshape(-1, k))
-            flat = labels.reshape(pby.size, k + 1, k)[:, :k, :].reshape(pby.size, k * k)
-            first = np.where(flat > 0, flat, np.iinfo(flat.dtype).max).min(axis=1)
-            local = np.where(flat > 0, flat - first[:, None] + 1, 0).astype(np.int16)
-            parts.reshape(rows, k, cols, k)[pby, :, pbx, :] = local.reshape(pby.size, k, k)
-        return parts
 
     def _blocks(self, by0: int, by1: int, bx0: int, bx1: int) -> npt.NDArray[np.int16]:
         """Parts of the blocks ``[by0, by1) x [bx0, bx1)``: ``(rows, k, cols, k)``."""
@@ -354,61 +308,18 @@ class CoarseGraph:
 
     def _edges(self, rect: Rect) -> None:
         """Rebuild the adjacency slices of the chunks ``rect``."""
-        k, cs = self.k, self.chunk_size
+        cs = self.chunk_size
         by0, by1, bx0, bx1 = self._chunk_rect(rect)
-        nrows, ncols = by1 - by0, bx1 - bx0
-        part = self.part
-        r_lo, r_hi = (by0 + 1) * k, (by1 + 1) * k
-        c_lo, c_hi = (bx0 + 1) * k, (bx1 + 1) * k
-        by = np.broadcast_to(np.arange(by0, by1)[:, None], (nrows, ncols)).astype(np.int64)
-        bx = np.broadcast_to(np.arange(bx0, bx1)[None, :], (nrows, ncols)).astype(np.int64)
-
-        def column(col: int) -> npt.NDArray[np.int16]:  # (nrows, k, ncols)
-            return part[r_lo:r_hi, c_lo + col : c_hi + col : k].reshape(nrows, k, ncols)
-
-        def row(r: int) -> npt.NDArray[np.int16]:  # (nrows, k, ncols)
-            cut = part[r_lo + r : r_hi + r : k, c_lo:c_hi]
-            return cut.reshape(nrows, ncols, k).transpose(0, 2, 1)
-
-        def cell(r: int, c: int) -> npt.NDArray[np.int16]:  # (nrows, ncols)
-            return part[r_lo + r : r_hi + r : k, c_lo + c : c_hi + c : k]
-
         src: list[IntArray] = []
         dst: list[IntArray] = []
         diag: list[npt.NDArray[np.bool_]] = []
-
-        def add(
-            own: npt.NDArray[np.int16],
-            other: npt.NDArray[np.int16],
-            at: tuple[npt.NDArray[np.intp], ...],
-            step: tuple[int, int],
-            diagonal: bool,
-        ) -> None:
-            oby, obx = by[at], bx[at]
+        for own, other, rows, cols, step, is_diagonal in crossings(
+            self.part, self.k, (by0, by1, bx0, bx1)
+        ):
+            oby, obx = rows.astype(np.int64) + by0, cols.astype(np.int64) + bx0
             src.append(self._ids(oby, obx, own.astype(np.int64)))
             dst.append(self._ids(oby + step[0], obx + step[1], other.astype(np.int64)))
-            diag.append(np.full(oby.size, diagonal))
-
-        sides = (
-            (column(k - 1), column(k), 0, 1),  # east
-            (column(0), column(-1), 0, -1),  # west
-            (row(k - 1), row(k), 1, 0),  # north
-            (row(0), row(-1), -1, 0),  # south
-        )
-        for own, other, dby, dbx in sides:
-            keep = _first_pairs(own, other)
-            ib, _, jb = np.nonzero(keep)
-            add(own[keep], other[keep], (ib, jb), (dby, dbx), False)
-        corners = (  # own corner cell, the diagonal one, the two beside both
-            ((k - 1, k - 1), (k, k), (k - 1, k), (k, k - 1), 1, 1),  # north-east
-            ((0, 0), (-1, -1), (0, -1), (-1, 0), -1, -1),  # south-west
-            ((k - 1, 0), (k, -1), (k - 1, -1), (k, 0), 1, -1),  # north-west
-            ((0, k - 1), (-1, k), (0, k), (-1, k - 1), -1, 1),  # south-east
-        )
-        for a, b, c, d, dby, dbx in corners:
-            own, other = cell(*a), cell(*b)
-            keep = (own > 0) & (other > 0) & (cell(*c) > 0) & (cell(*d) > 0)
-            add(own[keep], other[keep], np.nonzero(keep), (dby, dbx), True)
+            diag.append(np.full(oby.size, is_diagonal))
         s, t = np.concatenate(src), np.concatenate(dst)
         # Side edges move diagonally only if both parts can (see ``thick``).
         diagonal = np.concatenate(diag) | (self.thick[s] & self.thick[t])
@@ -425,27 +336,3 @@ class CoarseGraph:
         for chunk, a_, b_ in zip(chunks.tolist(), lo.tolist(), hi.tolist(), strict=True):
             counts = np.bincount(s[a_:b_] - chunk * cs, minlength=cs).astype(np.int32)
             self._chunks[chunk] = (counts, t32[a_:b_], weight[a_:b_])
-
-
-def _rects(mask: npt.NDArray[np.bool_]) -> list[Rect]:
-    """Bounding boxes ``(r0, r1, c0, c1)`` of the 8-connected groups of ``mask``."""
-    labels, _ = ndimage.label(mask, structure=np.ones((3, 3), dtype=bool))
-    return [
-        (box[0].start, box[0].stop, box[1].start, box[1].stop)
-        for box in ndimage.find_objects(labels)
-        if box is not None
-    ]
-
-
-def _first_pairs(a: npt.NDArray[np.int16], b: npt.NDArray[np.int16]) -> npt.NDArray[np.bool_]:
-    """Along axis 1, where ``(a, b)`` are both parts (> 0) and the pair is new in its group.
-
-    Axis 1 runs along a shared block side; each pair of touching parts is kept once.
-    """
-    valid = (a > 0) & (b > 0)
-    code = a.astype(np.int32) * 4096 + b
-    keep = valid.copy()
-    for j in range(1, a.shape[1]):
-        for i in range(j):
-            keep[:, j] &= ~(valid[:, i] & (code[:, i] == code[:, j]))
-    return keep

@@ -20,7 +20,8 @@ import numpy as np
 import numpy.typing as npt
 from scipy import ndimage
 
-from gridmap.coarse import CoarseGraph, block_cells_for
+from gridmap.coarse import CoarseGraph
+from gridmap.coarse_cells import block_cells_for
 from gridmap.distance import DistanceFields
 from gridmap.errors import PlanningError
 from gridmap.planning import GridPlanner

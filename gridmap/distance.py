@@ -18,7 +18,8 @@ import numpy as np
 import numpy.typing as npt
 from scipy.sparse.csgraph import dijkstra
 
-from gridmap.coarse import CoarseGraph, fine_metric
+from gridmap.coarse import CoarseGraph
+from gridmap.coarse_cells import fine_metric
 from gridmap.errors import PlanningError
 
 __all__ = ["DistanceFields"]

@@ -14,39 +14,33 @@ import json
 import logging
 import threading
 import time
-from collections.abc import Callable, Sequence
+from collections.abc import Sequence
 from dataclasses import dataclass, field
-from pathlib import Path
 from types import TracebackType
-from typing import Final, Literal
+from typing import Final
 
 import zenoh
 
-from protocol.config import load_config
+from protocol.bus_config import BusConfig
 from protocol.errors import BusError, ConnectInterruptedError
+from protocol.polling import wait_until
 from protocol.port import Envelope, EnvelopeKind, Inbox, QosClass
 
 __all__ = [
-    "MODES",
     "QOS",
     "Bus",
-    "BusConfig",
     "Envelope",
     "EnvelopeKind",
     "Inbox",
-    "Mode",
     "Publisher",
     "Qos",
     "QosClass",
     "Request",
     "Stream",
-    "wait_until",
+    "zenoh_config",
 ]
 
 log = logging.getLogger(__name__)
-
-Mode = Literal["router", "client", "peer"]
-MODES: Final = ("router", "client", "peer")
 
 
 @dataclass(frozen=True, slots=True, kw_only=True)
@@ -59,6 +53,13 @@ class Qos:
     express: bool
 
 
+def _reliable(priority: zenoh.Priority) -> Qos:
+    """A stream that is reliable and blocks rather than drops, at ``priority``."""
+    return Qos(
+        priority=priority, congestion=zenoh.CongestionControl.BLOCK, reliable=True, express=False
+    )
+
+
 #: Poses are latest-wins: dropped under congestion, sent at once. Map deltas and control
 #: traffic (status, assignments, reports) are reliable and block rather than drop, with
 #: control above data so an assignment never waits behind a large map delta.
@@ -69,81 +70,39 @@ QOS: Final[dict[QosClass, Qos]] = {
         reliable=False,
         express=True,
     ),
-    "map": Qos(
-        priority=zenoh.Priority.DATA,
-        congestion=zenoh.CongestionControl.BLOCK,
-        reliable=True,
-        express=False,
-    ),
-    "control": Qos(
-        priority=zenoh.Priority.INTERACTIVE_HIGH,
-        congestion=zenoh.CongestionControl.BLOCK,
-        reliable=True,
-        express=False,
-    ),
-    "bulk": Qos(
-        priority=zenoh.Priority.DATA_LOW,
-        congestion=zenoh.CongestionControl.BLOCK,
-        reliable=True,
-        express=False,
-    ),
+    "map": _reliable(zenoh.Priority.DATA),
+    "control": _reliable(zenoh.Priority.INTERACTIVE_HIGH),
+    "bulk": _reliable(zenoh.Priority.DATA_LOW),
 }
 
 
-@dataclass(frozen=True, slots=True, kw_only=True)
-class BusConfig:
-    """How to open a session; the fields mirror the Zenoh examples' flags."""
+def zenoh_config(config: BusConfig, *, connect_timeout_ms: int = -1) -> zenoh.Config:
+    """Build the Zenoh configuration (a ``--config`` file is the base, flags override).
 
-    mode: Mode = "client"
-    connect: tuple[str, ...] = ()
-    listen: tuple[str, ...] = ()
-    config_file: str | None = None
-    multicast_scouting: bool = False
-    lease_s: float | None = None
-    shared_memory: bool | None = None
+    ``connect_timeout_ms`` bounds how long opening waits for the connect endpoints
+    (-1: forever).
 
-    def __post_init__(self) -> None:
-        if self.mode not in MODES:
-            raise BusError(f"mode must be one of {MODES}, got {self.mode!r}")
-        if self.lease_s is not None and not (0.05 <= self.lease_s <= 3600):
-            raise BusError(f"lease_s must be between 0.05 and 3600 s, got {self.lease_s}")
-        for endpoint in (*self.connect, *self.listen):
-            if "/" not in endpoint:
-                raise BusError(
-                    f"endpoint {endpoint!r} must name a protocol, e.g. tcp/127.0.0.1:7447"
-                )
-
-    @classmethod
-    def from_file(cls, path: str | Path) -> BusConfig:
-        """Load from a TOML file of field names (missing keys keep their defaults)."""
-        return load_config(cls, path)
-
-    def to_zenoh(self, *, connect_timeout_ms: int = -1) -> zenoh.Config:
-        """Build the Zenoh configuration (a ``--config`` file is the base, flags override).
-
-        ``connect_timeout_ms`` bounds how long opening waits for the connect endpoints
-        (-1: forever).
-        """
-        try:
-            conf = zenoh.Config.from_file(self.config_file) if self.config_file else zenoh.Config()
-            conf.insert_json5("mode", json.dumps(self.mode))
-            if self.connect:
-                conf.insert_json5("connect/endpoints", json.dumps(list(self.connect)))
-                # Clients and peers retry forever (DESIGN.md "Bus").
-                conf.insert_json5("connect/timeout_ms", str(connect_timeout_ms))
-                conf.insert_json5("connect/exit_on_failure", "false")
-            if self.listen:
-                conf.insert_json5("listen/endpoints", json.dumps(list(self.listen)))
-            conf.insert_json5(
-                "scouting/multicast/enabled", json.dumps(bool(self.multicast_scouting))
-            )
-            if self.lease_s is not None:
-                conf.insert_json5("transport/link/tx/lease", str(round(self.lease_s * 1000)))
-            if self.shared_memory is not None:
-                conf.insert_json5("transport/shared_memory/enabled", json.dumps(self.shared_memory))
-        except zenoh.ZError as exc:
-            raise BusError(f"invalid Zenoh configuration: {exc}") from exc
-        return conf
+    Raises:
+        BusError: the ``--config`` file or a setting is not valid for Zenoh.
+    """
+    try:
+        conf = zenoh.Config.from_file(config.config_file) if config.config_file else zenoh.Config()
+        conf.insert_json5("mode", json.dumps(config.mode))
+        if config.connect:
+            conf.insert_json5("connect/endpoints", json.dumps(list(config.connect)))
+            # Clients and peers retry forever (DESIGN.md "Bus").
+            conf.insert_json5("connect/timeout_ms", str(connect_timeout_ms))
+            conf.insert_json5("connect/exit_on_failure", "false")
+        if config.listen:
+            conf.insert_json5("listen/endpoints", json.dumps(list(config.listen)))
+        conf.insert_json5("scouting/multicast/enabled", json.dumps(bool(config.multicast_scouting)))
+        if config.lease_s is not None:
+            conf.insert_json5("transport/link/tx/lease", str(round(config.lease_s * 1000)))
+        if config.shared_memory is not None:
+            conf.insert_json5("transport/shared_memory/enabled", json.dumps(config.shared_memory))
+    except zenoh.ZError as exc:
+        raise BusError(f"invalid Zenoh configuration: {exc}") from exc
+    return conf
 
 
 class Request:
@@ -242,7 +201,7 @@ def _open(config: BusConfig, stop: threading.Event | None) -> zenoh.Session:
     """
     if config.mode != "client" or not config.connect:
         try:
-            return zenoh.open(config.to_zenoh())
+            return zenoh.open(zenoh_config(config))
         except zenoh.ZError as exc:
             raise BusError(f"cannot open a {config.mode} session: {exc}") from exc
     waited = False
@@ -250,7 +209,7 @@ def _open(config: BusConfig, stop: threading.Event | None) -> zenoh.Session:
         if stop is not None and stop.is_set():
             raise ConnectInterruptedError(f"stopped while waiting for {', '.join(config.connect)}")
         try:
-            return zenoh.open(config.to_zenoh(connect_timeout_ms=CONNECT_ATTEMPT_MS))
+            return zenoh.open(zenoh_config(config, connect_timeout_ms=CONNECT_ATTEMPT_MS))
         except zenoh.ZError as exc:
             if "connect" not in str(exc).lower():
                 raise BusError(f"cannot open a client session: {exc}") from exc
@@ -403,14 +362,3 @@ class Bus:
     def wait_matched(self, publishers: Sequence[Publisher], timeout_s: float) -> bool:
         """Wait (polling, with a deadline) until every publisher has a remote subscriber."""
         return wait_until(lambda: all(p.matched() for p in publishers), timeout_s)
-
-
-def wait_until(condition: Callable[[], bool], timeout_s: float, poll_s: float = 0.005) -> bool:
-    """Poll ``condition`` until it holds or ``timeout_s`` passes; return whether it held."""
-    deadline = time.monotonic() + timeout_s
-    while True:
-        if condition():
-            return True
-        if time.monotonic() >= deadline:
-            return False
-        time.sleep(poll_s)

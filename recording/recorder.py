@@ -24,7 +24,8 @@ from typing import Final
 import foxglove
 from foxglove.websocket import WebSocketServer
 
-from protocol.bus import Bus, BusConfig
+from protocol.bus import Bus
+from protocol.bus_config import BusConfig
 from protocol.codec import SCHEMA_VERSION
 from protocol.errors import BusError
 from protocol.keys import ROOT, agent_resync_key, check_chunk

@@ -21,8 +21,8 @@ from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Protocol
 
-from protocol.bus import wait_until
 from protocol.keys import ROOT, check_chunk
+from protocol.polling import wait_until
 from protocol.port import QosClass
 from recording.errors import RecordingError
 from recording.reader import BusMessage, Recording

@@ -21,13 +21,9 @@ from coordinator.services.exploration import IterationInfo, RunResult
 from coordinator.services.summary import FloorCoverage, build_summary
 from gridmap.occupancy import OccupancyMap
 from sims.errors import SimError
-from sims.fleet import (
-    ExploreScenario,
-    resolve_starts,
-    run_in_process,
-    run_processes,
-    scenario_world,
-)
+from sims.fleet import run_in_process, run_processes
+from sims.scenario import ExploreScenario, scenario_world
+from sims.starts import resolve_starts
 
 __all__ = ["ExploreRun", "Progress", "explore", "scenario_truth"]
 

@@ -25,7 +25,8 @@ from coordinator.services.inspection import (
 )
 from coordinator.watchman import InspectionProblem, Viewpoint, WatchmanPlan
 from coordinator.watchman.problem import sees
-from protocol.bus import Bus, BusConfig
+from protocol.bus import Bus
+from protocol.bus_config import BusConfig
 from protocol.messages import Route
 from sims.endpoints import free_loopback_endpoint
 from sims.errors import SimError

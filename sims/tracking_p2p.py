@@ -33,7 +33,8 @@ from coordinator.tracking.model import TrackingProblem, covered_targets, wta_obj
 from coordinator.tracking.records import LayeredDecider, encode_robot
 from coordinator.tracking.solver import TrackingSolution
 from coordinator.tracking.views import rounds_needed
-from protocol.bus import Bus, BusConfig, Publisher
+from protocol.bus import Bus, Publisher
+from protocol.bus_config import BusConfig
 from protocol.errors import ProtocolError
 from sims.errors import TrackingRunError
 

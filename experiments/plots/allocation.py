@@ -19,7 +19,7 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
-from experiments.allocation import IterationRow, RunRow
+from experiments.allocation_rows import IterationRow, RunRow
 from experiments.plots import agent_colour, new_figure, save_figure
 
 if TYPE_CHECKING:

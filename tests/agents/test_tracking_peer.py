@@ -11,7 +11,9 @@ import pytest
 from agents.errors import AgentConfigError
 from agents.tracking_peer import TRACK_QOS, PeerConfig, StepInput, StepResult, TrackingPeer
 from agents.tracking_worker import PeerWorker
-from protocol.bus import Bus, BusConfig, Envelope, Inbox, wait_until
+from protocol.bus import Bus, Envelope, Inbox
+from protocol.bus_config import BusConfig
+from protocol.polling import wait_until
 
 Graph = dict[str, tuple[str, ...]]
 

@@ -210,7 +210,9 @@ def test_old_config_spelling_still_reaches_zenoh(tmp_path: Path) -> None:
 def test_launcher_starts_parse_in_every_world(world: str) -> None:
     """The agent command line a launcher builds parses for every world's seeded starts,
     negative coordinates included (they once read as options)."""
-    from sims.fleet import ExploreScenario, agent_argv, resolve_starts
+    from sims.fleet_commands import agent_argv
+    from sims.scenario import ExploreScenario
+    from sims.starts import resolve_starts
     from sims.worlds import load_world
 
     scenario = ExploreScenario(world=world, ugvs=3, seed=1)
@@ -224,7 +226,9 @@ def test_launcher_starts_parse_in_every_world(world: str) -> None:
 
 def test_process_fleet_with_negative_starts_runs(tmp_path: Path) -> None:
     """room_with_corner seed 1 (starts at negative x) runs as separate processes."""
-    from sims.fleet import ExploreScenario, resolve_starts, run_processes
+    from sims.fleet import run_processes
+    from sims.scenario import ExploreScenario
+    from sims.starts import resolve_starts
     from sims.worlds import load_world
 
     scenario = ExploreScenario(world="room_with_corner", ugvs=2, seed=1, max_iterations=3)

@@ -12,7 +12,8 @@ import pytest
 
 from coordinator.services.result_io import load_result
 from sims.endpoints import free_loopback_endpoint
-from sims.fleet import ExploreScenario, agent_argv, coordinator_argv
+from sims.fleet_commands import agent_argv, coordinator_argv
+from sims.scenario import ExploreScenario
 from tests.sims.small_world import write_two_rooms
 
 

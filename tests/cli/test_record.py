@@ -10,7 +10,9 @@ import pytest
 
 from cli import record as record_cli
 from cli import replay as replay_cli
-from protocol.bus import Bus, BusConfig, wait_until
+from protocol.bus import Bus
+from protocol.bus_config import BusConfig
+from protocol.polling import wait_until
 from protocol.port import Inbox
 from recording import read_recording
 from tests.recording.helpers import record, short_run

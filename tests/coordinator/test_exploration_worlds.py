@@ -31,7 +31,7 @@ from agents.explorer import ExplorerAgent
 from gridmap.planning import GridPathPlanner
 from protocol.messages import Assignment
 from sims.explore import explore
-from sims.fleet import ExploreScenario
+from sims.scenario import ExploreScenario
 
 BASELINE = Path(__file__).resolve().parents[1] / "data" / "explore_baseline.json"
 TESTED = [("room_with_corner", 4), ("corridor", 0), ("loop_with_corridor", 2),

@@ -10,7 +10,9 @@ import pytest
 
 from cli.sim import main
 from coordinator.allocation import ALLOCATORS
-from experiments.allocation import IterationRow, RunRow, RunSpec, parse_counts, run_one
+from experiments.allocation_config import RunSpec, parse_counts
+from experiments.allocation_rows import IterationRow, RunRow
+from experiments.allocation_run import run_one
 from experiments.allocation_summary import compare
 from experiments.errors import ExperimentError
 
@@ -193,7 +195,7 @@ def test_a_worker_ends_when_its_experiment_is_gone() -> None:
 
 def test_a_run_with_unallottable_goals_says_so() -> None:
     """The CSV's stopped column names summary.json's reason for goals no allotment takes."""
-    from experiments.allocation import _stopped
+    from experiments.allocation_run import _stopped
 
     assert _stopped(False, 12, 1000, goals_left=3) == "unallottable"
     assert _stopped(False, 1000, 1000, goals_left=0) == "max_iterations"

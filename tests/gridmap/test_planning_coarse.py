@@ -19,7 +19,8 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from scipy import ndimage
 
-from gridmap.coarse import CoarseGraph, block_cells_for
+from gridmap.coarse import CoarseGraph
+from gridmap.coarse_cells import block_cells_for
 from gridmap.coarse_planner import CoarsePathPlanner, CoarsePlanner, default_planning_cell_m
 from gridmap.distance import DistanceFields
 from gridmap.errors import PlanningError

@@ -8,8 +8,10 @@ from pathlib import Path
 
 import pytest
 
-from protocol.bus import Bus, BusConfig, Inbox, wait_until
+from protocol.bus import Bus, Inbox, zenoh_config
+from protocol.bus_config import BusConfig
 from protocol.errors import BusError
+from protocol.polling import wait_until
 
 
 def _pair(endpoint: str) -> tuple[BusConfig, BusConfig]:
@@ -79,7 +81,7 @@ def test_config_file_passes_through(tmp_path: Path, endpoint: str) -> None:
     """A Zenoh json5 file is the base configuration; flags override it."""
     conf = tmp_path / "zenoh.json5"
     conf.write_text(json.dumps({"mode": "peer", "listen": {"endpoints": [endpoint]}}))
-    zconf = BusConfig(mode="router", config_file=str(conf), lease_s=2.0).to_zenoh()
+    zconf = zenoh_config(BusConfig(mode="router", config_file=str(conf), lease_s=2.0))
     assert json.loads(zconf.get_json("mode")) == "router"
     assert json.loads(zconf.get_json("listen/endpoints")) == [endpoint]
     assert json.loads(zconf.get_json("transport/link/tx/lease")) == 2000
@@ -103,7 +105,7 @@ def test_bad_bus_config(kwargs: dict[str, object], match: str) -> None:
 def test_missing_config_file() -> None:
     """A --config file that does not exist is a BusError naming the problem."""
     with pytest.raises(BusError, match="invalid Zenoh configuration"):
-        BusConfig(config_file="/nonexistent/zenoh.json5").to_zenoh()
+        zenoh_config(BusConfig(config_file="/nonexistent/zenoh.json5"))
 
 
 def test_stream_delivers_in_order(endpoint: str) -> None:

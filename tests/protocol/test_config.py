@@ -10,9 +10,9 @@ import pytest
 from agents.base import AgentConfig
 from coordinator.exploration import ExplorationConfig
 from coordinator.services.exploration import CoordinatorConfig
-from protocol.bus import BusConfig
+from protocol.bus_config import BusConfig
 from protocol.config import ConfigError, load_config
-from sims.fleet import ExploreScenario
+from sims.scenario import ExploreScenario
 
 
 def _write(tmp_path: Path, text: str) -> Path:

@@ -2,7 +2,8 @@
 
 from __future__ import annotations
 
-from protocol.bus import Bus, BusConfig
+from protocol.bus import Bus
+from protocol.bus_config import BusConfig
 from protocol.port import BusPort, Inbox
 from tests.protocol.fake_port import FakePort, key_matches
 

@@ -9,8 +9,10 @@ from pathlib import Path
 import numpy as np
 
 from protocol import codec
-from protocol.bus import Bus, BusConfig, wait_until
+from protocol.bus import Bus
+from protocol.bus_config import BusConfig
 from protocol.grid import UNKNOWN
+from protocol.polling import wait_until
 from protocol.port import Inbox
 from recording import BusRecorder, Recorder, final_maps, read_recording
 from tests.recording.helpers import delta, short_run

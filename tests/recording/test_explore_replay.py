@@ -16,12 +16,14 @@ import pytest
 from cli.record import explore_recorded
 from gridmap.replica import MapReplica
 from protocol import codec
-from protocol.bus import Bus, BusConfig, wait_until
+from protocol.bus import Bus
+from protocol.bus_config import BusConfig
 from protocol.messages import MapDelta
+from protocol.polling import wait_until
 from protocol.port import Inbox
 from recording import final_maps, read_recording, replay
 from sims.explore import ExploreRun
-from sims.fleet import ExploreScenario
+from sims.scenario import ExploreScenario
 
 
 @pytest.fixture(scope="module")

@@ -8,7 +8,9 @@ from pathlib import Path
 
 import pytest
 
-from protocol.bus import Bus, BusConfig, wait_until
+from protocol.bus import Bus
+from protocol.bus_config import BusConfig
+from protocol.polling import wait_until
 from protocol.port import Inbox, QosClass
 from recording import RecordingError, read_recording, replay, retarget
 from tests.recording.helpers import record, short_run

@@ -15,7 +15,8 @@ from coordinator.services.exploration import IterationInfo
 from coordinator.services.summary import floor_coverage
 from protocol.grid import FREE
 from sims.errors import SimError
-from sims.fleet import ExploreScenario, run_in_process, run_processes
+from sims.fleet import run_in_process, run_processes
+from sims.scenario import ExploreScenario
 from sims.worlds import load_world
 from tests.sims.small_world import write_two_rooms
 

@@ -17,11 +17,15 @@ import pytest
 from coordinator.services.exploration import IterationInfo
 from coordinator.services.result_io import load_result
 from protocol import codec
-from protocol.bus import Bus, BusConfig, Inbox
+from protocol.bus import Bus, Inbox
+from protocol.bus_config import BusConfig
 from protocol.grid import GridGeometry
 from protocol.messages import AgentStatus, CoordStatus, MapDelta, Report
 from sims.endpoints import free_loopback_endpoint
-from sims.fleet import ExploreScenario, agent_argv, coordinator_argv, resolve_starts, run_in_process
+from sims.fleet import run_in_process
+from sims.fleet_commands import agent_argv, coordinator_argv
+from sims.scenario import ExploreScenario
+from sims.starts import resolve_starts
 from sims.worlds import load_world
 
 

@@ -19,17 +19,12 @@ from protocol.grid import FREE, OCCUPIED, GridGeometry
 from protocol.messages import DETECTED, MapDelta
 from sims.elevated_world import ElevatedRegion, ElevatedWorld, rasterise
 from sims.errors import SimError
-from sims.fleet import (
-    ExploreScenario,
-    _coordinator_config,
-    agent_argv,
-    agent_starts,
-    coordinator_argv,
-    resolve_starts,
-    scenario_world,
-)
+from sims.fleet import _coordinator_config
+from sims.fleet_commands import agent_argv, coordinator_argv
 from sims.run_world import write_run_world
+from sims.scenario import ExploreScenario, scenario_world
 from sims.simulated import SimVehicleSpec, simulated_mav
+from sims.starts import agent_starts, resolve_starts
 from sims.world_file import load_world_file
 from sims.worlds import load_world
 from tests.protocol.fake_port import FakePort

@@ -19,10 +19,13 @@ import pytest
 
 from coordinator.services.result_io import load_result
 from protocol import codec
-from protocol.bus import Bus, BusConfig, Inbox
+from protocol.bus import Bus, Inbox
+from protocol.bus_config import BusConfig
 from protocol.messages import CoordStatus, MapDelta, Report
 from sims.endpoints import free_loopback_endpoint
-from sims.fleet import ExploreScenario, agent_argv, coordinator_argv, resolve_starts
+from sims.fleet_commands import agent_argv, coordinator_argv
+from sims.scenario import ExploreScenario
+from sims.starts import resolve_starts
 from sims.worlds import load_world
 from tests.sims.small_world import write_two_rooms
 

@@ -13,7 +13,8 @@ import pytest
 from gridmap.fingerprint import map_fingerprint
 from gridmap.map_server import load_map
 from protocol import codec
-from protocol.bus import Bus, BusConfig, Inbox
+from protocol.bus import Bus, Inbox
+from protocol.bus_config import BusConfig
 from protocol.messages import AgentStatus
 from sims.endpoints import free_loopback_endpoint
 from tests.sims.small_world import write_two_rooms

@@ -10,7 +10,8 @@ import numpy as np
 import pytest
 
 from protocol.grid import FREE
-from sims.fleet import ExploreScenario, run_in_process, run_processes
+from sims.fleet import run_in_process, run_processes
+from sims.scenario import ExploreScenario
 from tests.sims.small_world import write_two_rooms
 
 

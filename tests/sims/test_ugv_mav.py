@@ -19,18 +19,15 @@ from coordinator.services.exploration import ExplorationCoordinator
 from coordinator.services.result_io import load_result
 from coordinator.visibility import line_of_sight
 from protocol import codec
-from protocol.bus import Bus, BusConfig, Inbox
+from protocol.bus import Bus, Inbox
+from protocol.bus_config import BusConfig
 from protocol.grid import OCCUPIED
 from protocol.messages import CoordStatus, MapDelta, Report
 from sims.endpoints import free_loopback_endpoint
 from sims.explore import explore
-from sims.fleet import (
-    ExploreScenario,
-    agent_argv,
-    agent_starts,
-    coordinator_argv,
-    scenario_world,
-)
+from sims.fleet_commands import agent_argv, coordinator_argv
+from sims.scenario import ExploreScenario, scenario_world
+from sims.starts import agent_starts
 from sims.worlds import world_names
 
 

@@ -8,7 +8,8 @@ from pathlib import Path
 import pytest
 
 from coordinator.services.summary import build_summary
-from sims.fleet import ExploreScenario, run_in_process, run_processes
+from sims.fleet import run_in_process, run_processes
+from sims.scenario import ExploreScenario
 from sims.worlds import load_world
 from tests.sims.small_world import write_two_rooms
 
