@@ -6,7 +6,7 @@ and that node's neighbours by straight segments (a virtual source row appended t
 graph), and a goal cell is reached the same way from its node and its node's neighbours, so
 a cost measures from the robot's cell to the goal's cell, not from block centre to block
 centre. Segments are measured as the fine grid measures them
-(:func:`gridmap.coarse.fine_metric`). The measured choice among compiled distance fields
+(:func:`gridmap.coarse_cells.fine_metric`). The measured choice among compiled distance fields
 (csgraph, scikit-image's ``graph.MCP``, scikit-fmm) is in ``docs/planning.md``.
 """
 
@@ -18,7 +18,8 @@ import numpy as np
 import numpy.typing as npt
 from scipy.sparse.csgraph import dijkstra
 
-from gridmap.coarse import CoarseGraph, fine_metric
+from gridmap.coarse import CoarseGraph
+from gridmap.coarse_cells import fine_metric
 from gridmap.errors import PlanningError
 
 __all__ = ["DistanceFields"]
