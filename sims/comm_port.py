@@ -146,11 +146,13 @@ class _Presence(Inbox):
                 self._target.push(envelope)
 
     def moved(self, endpoint: str) -> None:
-        """Judge again the tokens whose link ``endpoint``'s move may have changed."""
+        """Judge again the tokens whose link ``endpoint``'s move may have changed (every
+        token when the coordinator's place follows its counterpart: see ``host_of``)."""
         me = self._port.endpoint
+        every = self._port.host_of is not None
         with self._lock:
             for key, ident in self._held.items():
-                if endpoint not in (ident, me):
+                if not every and endpoint not in (ident, me):
                     continue
                 up = self._port.reachable(ident)
                 if up and key not in self._shown:
@@ -189,6 +191,10 @@ class CommPort:
         presence: whether liveliness tokens follow the links' state (see the module).
         observe: key expressions the port subscribes to only to learn positions (e.g.
             ``tandem/<fleet>/agent/*/pose`` in a process that hears no other vehicle).
+        host_of: where the coordinator is on a link with a given endpoint: the id of the
+            endpoint hosting it for that counterpart (team mode: the counterpart's team
+            leader, Dewan et al. 2013 §IV), or None for the coordinator's own place on the
+            board. None: always its own place.
 
     Attributes:
         dropped: messages and replies dropped, by sender.
@@ -212,8 +218,10 @@ class CommPort:
         sender_of: SenderOf = default_sender,
         presence: bool = True,
         observe: Sequence[str] = (),
+        host_of: SenderOf | None = None,
     ) -> None:
         self.inner = inner
+        self.host_of = host_of
         self.endpoint = keys.check_chunk(endpoint, "endpoint")
         self.model = model
         self.board = board
@@ -283,7 +291,12 @@ class CommPort:
         if replier is None and not self.model.spec.ideal:
             with self._lock:
                 self.unattributed += 1
-        if self.model.spec.ideal or replier is None or replier == self.endpoint:
+        if (
+            self.model.spec.ideal
+            or replier is None
+            or replier == self.endpoint
+            or self._same_host(replier)
+        ):
             return self.inner.query(selector, payload=payload, timeout_s=timeout_s)
         if self.model.spec.needs_positions:
             cause = self._link_cause(replier, self.board.positions())
@@ -327,7 +340,7 @@ class CommPort:
             with self._lock:
                 self.unattributed += 1
             return True
-        if sender == self.endpoint:
+        if sender == self.endpoint or self._same_host(sender):
             return True
         if spec.needs_positions:
             positions = record.positions if record is not None else self.board.positions()
@@ -351,8 +364,24 @@ class CommPort:
         with self._lock:
             self.outages[self._bounded(self.outages, holder)] += 1
 
+    def rejudge(self) -> None:
+        """Judge every liveliness token again (the coordinator's hosts changed)."""
+        self._moved(self.endpoint)
+
+    def _same_host(self, other: str) -> bool:
+        """Whether ``other`` and this endpoint run on one host (a team leader and the
+        coordinator it hosts): nothing between them crosses a radio link."""
+        return self._place(other, self.endpoint) == self._place(self.endpoint, other)
+
+    def _place(self, endpoint: str, counterpart: str) -> str:
+        """Whose position is ``endpoint``'s on its link with ``counterpart``."""
+        if endpoint == keys.COORD_ID and self.host_of is not None:
+            return self.host_of(counterpart) or endpoint
+        return endpoint
+
     def _link_cause(self, other: str, positions: Mapping[str, XY]) -> DropCause | None:
-        a, b = positions.get(other), positions.get(self.endpoint)
+        a = positions.get(self._place(other, self.endpoint))
+        b = positions.get(self._place(self.endpoint, other))
         if a is None or b is None:
             return "unplaced"
         return None if self.model.link_up(a, b) else "down"

@@ -24,6 +24,7 @@ from collections.abc import Callable
 from pathlib import Path
 
 from agents.base import AgentConfig
+from agents.explorer import ExplorerAgent
 from coordinator.allocation import make_allocator
 from coordinator.exploration import ExplorationConfig
 from coordinator.services.exploration import (
@@ -34,9 +35,11 @@ from coordinator.services.exploration import (
 )
 from coordinator.services.result_io import load_result
 from coordinator.team_config import TeamConfig
+from protocol import keys
 from protocol.bus import Bus
 from protocol.bus_config import BusConfig
 from sims.endpoints import free_loopback_endpoint
+from sims.fleet_comm import FleetComm
 from sims.fleet_commands import agent_argv, coordinator_argv
 from sims.fleet_errors import FleetError, FleetStoppedError
 from sims.run_world import is_world_file_path, write_run_world
@@ -69,6 +72,7 @@ def _coordinator_config(scenario: ExploreScenario) -> CoordinatorConfig:
         exploration=ExplorationConfig(robot_radius_m=scenario.robot_radius_m),
         team=_team_config(scenario),
         epoch=1,
+        teams=scenario.team_formation,
     )
 
 
@@ -87,8 +91,13 @@ def run_in_process(
     progress: Callable[[IterationInfo], None] | None = None,
     endpoint: str | None = None,
     stop: threading.Event | None = None,
+    vehicles: dict[str, ExplorerAgent] | None = None,
 ) -> RunResult:
     """Run the scenario with a router and N client sessions in this process.
+
+    The scenario's communication model (``comm``) applies to everything each vehicle and
+    the coordinator receive (:class:`~sims.fleet_comm.FleetComm`); the result's
+    ``messages_dropped`` counts what it dropped.
 
     Args:
         scenario: what to run.
@@ -96,6 +105,8 @@ def run_in_process(
         endpoint: where the router listens (default: a free loopback port).
         stop: set it (from a signal handler, say) to end the run after the current
             iteration; the result then holds everything mapped so far.
+        vehicles: if given, filled with every vehicle's agent object (agent id -> agent),
+            e.g. to compare what each one sensed with the merged map.
     """
     world = scenario_world(scenario)
     truth = world.ugv_occupancy()
@@ -105,6 +116,7 @@ def run_in_process(
     mavs = set(scenario.mav_ids)
     errors: list[BaseException] = []
     stop = stop if stop is not None else threading.Event()
+    comm = FleetComm(scenario, world, starts)
 
     def agent_main(agent_id: str, start: tuple[float, float]) -> None:
         try:
@@ -119,22 +131,29 @@ def run_in_process(
             bus_config = BusConfig(
                 mode="client", connect=(endpoint,), shared_memory=False, lease_s=AGENT_LEASE_S
             )
-            with Bus(bus_config) as bus:
+            with Bus(bus_config) as session:
+                bus = comm.wrap(session, agent_id)
                 if agent_id in mavs:
-                    simulated_mav(bus, config, world, start, scenario.mav_spec).run(stop)
+                    agent: ExplorerAgent = simulated_mav(
+                        bus, config, world, start, scenario.mav_spec
+                    )
                 else:
-                    simulated_explorer(bus, config, truth, start, spec).run(stop)
+                    agent = simulated_explorer(bus, config, truth, start, spec)
+                if vehicles is not None:
+                    vehicles[agent_id] = agent
+                agent.run(stop)
         except BaseException as exc:  # reported by the caller, never lost in a thread
             errors.append(exc)
             stop.set()
 
-    with Bus(BusConfig(mode="router", listen=(endpoint,), shared_memory=False)) as bus:
+    with Bus(BusConfig(mode="router", listen=(endpoint,), shared_memory=False)) as session:
         coordinator = ExplorationCoordinator(
-            bus,
+            comm.wrap(session, keys.COORD_ID),
             _coordinator_config(scenario),
             truth.geometry,
             make_allocator(scenario.allocator),
             progress=progress,
+            on_teams=comm.set_teams if comm.team_mode else None,
         )
         threads = [
             threading.Thread(target=agent_main, args=(a, s), name=a, daemon=True)
@@ -148,6 +167,8 @@ def run_in_process(
             stop.set()
             for thread in threads:
                 thread.join(timeout=10)
+            comm.close()
+    result.messages_dropped = comm.dropped()
     hung = [t.name for t in threads if t.is_alive()]
     if hung:
         raise FleetError(f"agent thread(s) {hung} did not stop within 10 s of the run's end")
@@ -164,6 +185,11 @@ def run_processes(
     ``stop`` (set by a signal handler, say) sends SIGTERM to every process: the coordinator
     ends the run after the current iteration and writes what it has, the agents leave.
     """
+    if scenario.teams.strip().lower() != "off" or not scenario.comm_spec.ideal:
+        raise FleetError(
+            "team mode and the comm model run the fleet in one process: drop --processes "
+            f"(teams {scenario.teams!r}, comm {scenario.comm!r})"
+        )
     world = scenario_world(scenario)
     starts = agent_starts(scenario, world.ugv_occupancy())
     endpoint = free_loopback_endpoint()

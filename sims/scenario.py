@@ -12,7 +12,9 @@ import math
 from dataclasses import dataclass, field
 from pathlib import Path
 
+from coordinator.teams import TeamError, TeamFormationConfig
 from protocol.config import load_config
+from sims.comm import CommSpec, CommSpecError
 from sims.elevated_world import ElevatedWorld
 from sims.fleet_errors import FleetError
 from sims.run_world import build_world
@@ -47,6 +49,13 @@ class ExploreScenario:
     sense_step_m: float = 0.5
     fleet: str = "sim"
     starts: tuple[tuple[float, float], ...] = field(default=())
+    #: ``off`` (one central planner), ``auto`` (Dewan et al. 2013 §IV) or a number of teams.
+    teams: str = "off"
+    #: The communication model, ``ideal`` or e.g. ``range:8,loss:0.1`` (sims.comm's grammar).
+    comm: str = "ideal"
+    #: UGVs farther apart than this are guessed to be in different teams (``auto``); None:
+    #: the comm range, or 20 m without one.
+    team_split_m: float | None = None
 
     def __post_init__(self) -> None:
         if self.mavs < 0:
@@ -64,6 +73,7 @@ class ExploreScenario:
             raise FleetError(f"give {self.ugvs} starts, got {len(self.starts)}")
         if self.seed < 0:
             raise FleetError(f"seed must be >= 0 (numpy seeds are non-negative), got {self.seed}")
+        _ = self.team_formation  # validates teams and team_split_m (FleetError)
         _ = self.vehicle_spec  # validates speed, radius and laser (SimError)
         _ = self.mav_spec  # validates the MAVs' radius and altitude (SimError)
         for name in ("horizon_m", "sense_step_m"):
@@ -75,6 +85,27 @@ class ExploreScenario:
     def from_file(cls, path: str | Path) -> ExploreScenario:
         """Load from a TOML file of field names (missing keys keep their defaults)."""
         return load_config(cls, path)
+
+    @property
+    def comm_spec(self) -> CommSpec:
+        """The parsed ``comm`` (FleetError when it does not parse)."""
+        try:
+            return CommSpec.parse(self.comm)
+        except CommSpecError as exc:
+            raise FleetError(f"comm: {exc}") from None
+
+    @property
+    def team_formation(self) -> TeamFormationConfig:
+        """How the coordinator forms teams (FleetError for a bad ``teams``)."""
+        split = self.team_split_m
+        if split is None:
+            split = self.comm_spec.range_m or TeamFormationConfig().split_distance_m
+        try:
+            return TeamFormationConfig.from_option(
+                self.teams, split_distance_m=split, seed=self.seed
+            )
+        except TeamError as exc:
+            raise FleetError(f"teams: {exc}") from None
 
     @property
     def vehicle_spec(self) -> SimVehicleSpec:

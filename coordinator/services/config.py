@@ -9,6 +9,7 @@ from pathlib import Path
 from coordinator.errors import CoordinatorError
 from coordinator.exploration import ExplorationConfig
 from coordinator.team_config import TeamConfig
+from coordinator.teams import TeamFormationConfig
 from protocol import keys
 from protocol.config import load_config
 from protocol.messages import is_world_id
@@ -22,7 +23,8 @@ class CoordinatorConfig:
 
     ``world_id`` is the fingerprint of the coordinator's map ('' = not checked; see
     :func:`gridmap.fingerprint.map_fingerprint`); ``partition_timeout_s`` is how long the
-    run waits, with no live agent, for agents to come back before it stops.
+    run waits, with no live agent, for agents to come back before it stops; ``teams`` how
+    the fleet is split into teams that each plan on their members' maps (docs/teams.md).
     """
 
     fleet: str = "default"
@@ -36,6 +38,8 @@ class CoordinatorConfig:
     epoch: int = 0
     world_id: str = ""
     partition_timeout_s: float = 30.0
+    #: Team mode (Dewan et al. 2013 §IV): ``mode = "off"`` is the centralized planner.
+    teams: TeamFormationConfig = field(default_factory=TeamFormationConfig)
 
     def __post_init__(self) -> None:
         keys.check_chunk(self.fleet, "fleet")

@@ -41,8 +41,11 @@ from coordinator.services.fleet_wait import FleetWait
 from coordinator.services.map_upkeep import MapUpkeep
 from coordinator.services.orders import IterationOrders
 from coordinator.services.run_result import IterationInfo, RunResult
+from coordinator.services.sender_maps import SenderLayers
 from coordinator.services.team import MavTeam
+from coordinator.team_mode import TeamModePlanner, team_leader
 from coordinator.team_planning import TeamPlanner
+from coordinator.teams import TeamAssignment
 from gridmap.errors import GridMapError
 from gridmap.layered import LayeredReplica
 from protocol import codec, keys
@@ -75,14 +78,35 @@ class ExplorationCoordinator:
         *,
         progress: Callable[[IterationInfo], None] | None = None,
         clock: Clock = time.monotonic,
+        on_teams: Callable[[TeamAssignment], None] | None = None,
     ) -> None:
         self.bus = bus
         self.config = config
         self.geometry = geometry
         self.allocator = allocator
+        #: Every agent's map, fused; ``broadcast`` has the map as sent, which plans are made on.
+        #: In team mode it also keeps each sender's own layers (what a team's planner sees).
+        self.fusion = (
+            LayeredReplica(geometry, ("floor", "elevated"))
+            if config.teams.mode == "off"
+            else SenderLayers(geometry, ("floor", "elevated"))
+        )
         #: Keeps its planning grids from one iteration to the next (config.exploration.planner
-        #: for the floor, an air planner for MAVs).
-        self.planner = TeamPlanner(geometry, config.exploration, config.team)
+        #: for the floor, an air planner for MAVs); in team mode one such planner per team.
+        self.planner: TeamPlanner | TeamModePlanner
+        if isinstance(self.fusion, SenderLayers):
+            self.planner = TeamModePlanner(
+                geometry,
+                config.exploration,
+                config.team,
+                config.teams,
+                self.fusion,
+                on_teams=on_teams,
+            )
+        else:
+            self.planner = TeamPlanner(geometry, config.exploration, config.team)
+        #: The teams of each iteration (team mode), as ``TeamAssignment.to_dict`` documents.
+        self.team_history: list[dict[str, object]] = []
         #: The MAVs' states and UGVs (Dewan et al. 2013 §III-C.2).
         self.team = MavTeam()
         self.progress = progress
@@ -93,8 +117,6 @@ class ExplorationCoordinator:
             clock=clock,
         )
         self.clock = clock
-        #: Every agent's map, fused; ``broadcast`` has the map as sent, which plans are made on.
-        self.fusion = LayeredReplica(geometry, ("floor", "elevated"))
         self.broadcast = MapBroadcast(
             bus=bus, fleet=config.fleet, epoch=config.epoch, geometry=geometry, fusion=self.fusion
         )
@@ -301,6 +323,7 @@ class ExplorationCoordinator:
                 mav_blacklist_xy=self.orders.mav_blacklist,
             )
             allocation_times.append(self.clock() - t_alloc)
+            self._note_teams(states)
             self.build_times_s.append(plan.allocation.build_time_s)
             self.solve_times_s.append(plan.allocation.solve_time_s)
             if not plan.any_reachable:
@@ -351,6 +374,7 @@ class ExplorationCoordinator:
                     )
                 )
             self._iteration += 1
+        self._reconcile()
         # The last iteration's reports are in the map (unless the loop broadcast it already).
         self._broadcast_map(log_free=len(self.broadcast.newly_free) < len(self._mission_s))
         self._finish()
@@ -378,4 +402,39 @@ class ExplorationCoordinator:
             newly_free=list(self.broadcast.newly_free),
             first_iteration=first_iteration,
             planning_cell_m=self.planner.planning_cell_m,
+            teams=list(self.team_history),
+            team_of=self._final_teams(),
         )
+
+    # -- team mode ------------------------------------------------------------------------
+
+    def _note_teams(self, states: list[RobotState]) -> None:
+        """Record this iteration's teams (the last plan of an iteration planned twice)."""
+        if not isinstance(self.planner, TeamModePlanner) or self.planner.assignment is None:
+            return
+        teams = self.planner.assignment
+        kinds = {r.agent_id: r.kind for r in states}
+        entry: dict[str, object] = {"iteration": self._iteration, **teams.to_dict()}
+        entry["leaders"] = {str(t): team_leader(teams.members[t], kinds) for t in teams.team_ids}
+        if self.team_history and self.team_history[-1]["iteration"] == self._iteration:
+            self.team_history[-1] = entry
+        else:
+            self.team_history.append(entry)
+
+    def _final_teams(self) -> dict[str, int]:
+        """Agent id -> team id of the last teams formed (empty outside team mode)."""
+        if not isinstance(self.planner, TeamModePlanner) or self.planner.assignment is None:
+            return {}
+        return dict(self.planner.assignment.team_of)
+
+    def _reconcile(self) -> None:
+        """Fetch what the live agents announced and the map lacks (deltas lost at the end)."""
+        for _ in range(3):
+            behind = [
+                r
+                for r in self._live()
+                if self.fusion.fused_through(r.agent_id, r.epoch) < r.last_map_seq
+            ]
+            if not behind:
+                return
+            self.maps.catch_up(behind)

@@ -65,3 +65,10 @@ class RunResult:
     goals_left: int = 0
     build_times_s: list[float] = field(default_factory=list)
     solve_times_s: list[float] = field(default_factory=list)
+    #: Team mode (Dewan et al. 2013 §IV): each iteration's teams (``TeamAssignment.to_dict``
+    #: with the iteration and each team's leader), and the last teams' agent -> team id;
+    #: empty when the run planned centrally.
+    teams: list[dict[str, object]] = field(default_factory=list)
+    team_of: dict[str, int] = field(default_factory=dict)
+    #: Messages the communication model dropped (None: no model, an ideal network).
+    messages_dropped: dict[str, object] | None = None
