@@ -76,6 +76,8 @@ _SCENARIO_FLAGS = {
     "speed_mps": "speed_mps",
     "laser_range_m": "laser_range_m",
     "horizon_m": "horizon_m",
+    "teams": "teams",
+    "comm": "comm",
 }
 
 
@@ -144,6 +146,21 @@ def _register_explore(subparsers: argparse._SubParsersAction[argparse.ArgumentPa
         type=float,
         default=defaults.horizon_m,
         help="distance driven per iteration before replanning",
+    )
+    parser.add_argument(
+        "--teams",
+        default=defaults.teams,
+        metavar="off|auto|K",
+        help="team mode (Dewan et al. 2013 IV): off (one central planner), auto (split UGVs "
+        "farther apart than the comm range) or K teams; each team plans on its own map",
+    )
+    parser.add_argument(
+        "--comm",
+        default=defaults.comm,
+        metavar="SPEC",
+        help="communication model: ideal, or range:R[,los][,loss:P] (links up within R m, "
+        "with los only in line of sight through walls; a share P of messages lost, seeded "
+        "by --seed)",
     )
     parser.add_argument(
         "--config",

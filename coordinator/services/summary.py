@@ -1,4 +1,5 @@
-"""The summary of an exploration run (summary.json): floor coverage against a known map, timings."""
+"""The summary of an exploration run (summary.json): floor coverage against a known map, timings,
+teams and messages dropped."""
 
 from __future__ import annotations
 
@@ -115,7 +116,12 @@ def build_summary(
         both = floor_cells + surface_cells
         total = (floor * floor_cells + elevated * surface_cells) / both if both else 1.0
     agents = [
-        {"id": r.agent_id, "kind": r.kind, "distance_m": round(r.distance_m, 6)}
+        {
+            "id": r.agent_id,
+            "kind": r.kind,
+            "distance_m": round(r.distance_m, 6),
+            "team": result.team_of.get(r.agent_id),
+        }
         for r in result.agents.values()
     ]
     return {
@@ -144,4 +150,20 @@ def build_summary(
         "planning_time_s": _stats(result.allocation_times_s),
         "wall_time_s": result.wall_time_s,
         "rejected_messages": dict(result.rejected),
+        "teams": team_summary(result),
+        "messages_dropped": result.messages_dropped,
+    }
+
+
+def team_summary(result: RunResult) -> dict[str, Any]:
+    """``teams`` of summary.json: the team count of each iteration and the last teams.
+
+    A centralized run (``teams off``) has one team every iteration and no membership.
+    """
+    if not result.teams:
+        return {"count_per_iteration": [1] * result.iterations, "final": None}
+    last = result.teams[-1]
+    return {
+        "count_per_iteration": [int(str(t["k"])) for t in result.teams],
+        "final": {"teams": last["teams"], "leaders": last["leaders"]},
     }
