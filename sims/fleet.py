@@ -73,6 +73,7 @@ def _coordinator_config(scenario: ExploreScenario) -> CoordinatorConfig:
         team=_team_config(scenario),
         epoch=1,
         teams=scenario.team_formation,
+        report_timeout_s=scenario.report_timeout_s,
     )
 
 

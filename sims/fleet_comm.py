@@ -15,6 +15,7 @@ from __future__ import annotations
 import threading
 from collections import Counter
 from collections.abc import Mapping
+from typing import Any
 
 from coordinator.team_mode import team_leader
 from coordinator.teams import TeamAssignment
@@ -109,7 +110,7 @@ class FleetComm:
         for port in self.ports:
             port.close()
 
-    def dropped(self) -> dict[str, object]:
+    def dropped(self) -> dict[str, Any]:
         """Messages dropped: ``total``, ``by_receiver``, ``by_cause``, ``by_stream``."""
         by_receiver: dict[str, int] = {}
         causes: Counter[str] = Counter()

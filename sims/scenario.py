@@ -56,6 +56,9 @@ class ExploreScenario:
     #: UGVs farther apart than this are guessed to be in different teams (``auto``); None:
     #: the comm range, or 20 m without one.
     team_split_m: float | None = None
+    #: How long the coordinator waits for an iteration's reports (a lost report is waited
+    #: for this long: simulated drives take no wall time, so tests with loss set it short).
+    report_timeout_s: float = 30.0
 
     def __post_init__(self) -> None:
         if self.mavs < 0:
@@ -76,7 +79,7 @@ class ExploreScenario:
         _ = self.team_formation  # validates teams and team_split_m (FleetError)
         _ = self.vehicle_spec  # validates speed, radius and laser (SimError)
         _ = self.mav_spec  # validates the MAVs' radius and altitude (SimError)
-        for name in ("horizon_m", "sense_step_m"):
+        for name in ("horizon_m", "sense_step_m", "report_timeout_s"):
             value = getattr(self, name)
             if not (math.isfinite(value) and value > 0):
                 raise FleetError(f"{name} must be a finite number > 0, got {value}")

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 from collections import Counter
 from dataclasses import dataclass, field
+from typing import Any
 
 import numpy as np
 import numpy.typing as npt
@@ -71,4 +72,4 @@ class RunResult:
     teams: list[dict[str, object]] = field(default_factory=list)
     team_of: dict[str, int] = field(default_factory=dict)
     #: Messages the communication model dropped (None: no model, an ideal network).
-    messages_dropped: dict[str, object] | None = None
+    messages_dropped: dict[str, Any] | None = None

@@ -158,12 +158,16 @@ def build_summary(
 def team_summary(result: RunResult) -> dict[str, Any]:
     """``teams`` of summary.json: the team count of each iteration and the last teams.
 
-    A centralized run (``teams off``) has one team every iteration and no membership.
+    One count per iteration carried out; ``final`` is the last teams formed (the plan that
+    ended the run forms them too). A centralized run (``teams off``) has one team every
+    iteration and no membership.
     """
     if not result.teams:
         return {"count_per_iteration": [1] * result.iterations, "final": None}
     last = result.teams[-1]
     return {
-        "count_per_iteration": [int(str(t["k"])) for t in result.teams],
+        "count_per_iteration": [
+            int(str(t["k"])) for t in result.teams if int(str(t["iteration"])) < result.iterations
+        ],
         "final": {"teams": last["teams"], "leaders": last["leaders"]},
     }
