@@ -1,17 +1,23 @@
 """``tandem-sim inspect``: plan watchman tours and have the simulated fleet execute them.
 
 Writes ``OUT/inspect.json`` (planned vs travelled length per robot, as in thesis Table 2.2,
-and the targets the robots' cameras actually saw) and ``OUT/inspect.png``.
+and the targets the robots' cameras actually saw) and ``OUT/inspect.png``. ``--record FILE``
+records the run's bus (the routes sent, the robots' reports) with the tours, viewpoints and
+targets as Foxglove channels; ``--live`` streams them to Foxglove.
 """
 
 from __future__ import annotations
 
 import argparse
+import contextlib
 import json
+import time
+from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
-from cli.common import HelpFormatter, fail
+from cli.common import CliError, HelpFormatter, fail
+from cli.record import add_record_arguments, open_recorder
 from coordinator.errors import CoordinatorError
 from coordinator.services.inspection import InspectionRun
 from coordinator.watchman import (
@@ -25,6 +31,9 @@ from coordinator.watchman import (
 )
 from experiments.plots.watchman import plot_inspection
 from gridmap.errors import GridMapError
+from protocol.bus import Bus
+from recording import BusRecorder, Recorder
+from recording.missions import log_inspection_problem
 from sims.errors import SimError
 from sims.inspection import InspectionScenario, execute_plan
 
@@ -59,6 +68,7 @@ def register(subparsers: argparse._SubParsersAction[argparse.ArgumentParser]) ->
     )
     p.add_argument("--seed", type=int, default=0, help="seeds the tracking error")
     p.add_argument("--out", type=Path, default=Path("out-inspect"), help="folder for the results")
+    add_record_arguments(p)
     p.set_defaults(func=run)
 
 
@@ -107,9 +117,22 @@ def run(args: argparse.Namespace) -> int:
             DepotMode(args.depots),
             make_solver(args.solver, args.time_limit, len(problem.viewpoints)),
         )
-    except (CoordinatorError, SimError, GridMapError) as exc:
+        recorder = (
+            open_recorder(
+                args.record,
+                live=args.live,
+                metadata={"fleet": scenario.fleet, "command": PROG, "problem": str(args.file)},
+                prog=PROG,
+            )
+            if args.record is not None or args.live
+            else None
+        )
+    except (CoordinatorError, SimError, GridMapError, CliError) as exc:
         return fail(PROG, exc)
-    result = execute_plan(problem, plan, scenario)
+    with recorder if recorder is not None else contextlib.nullcontext():
+        result = execute_plan(
+            problem, plan, scenario, watch=_recording(recorder, problem, scenario)
+        )
     summary = summarise(problem, plan, result)
     try:
         args.out.mkdir(parents=True, exist_ok=True)
@@ -124,3 +147,22 @@ def run(args: argparse.Namespace) -> int:
         f"wrote {args.out / 'inspect.json'}"
     )
     return 0 if summary["all_targets_seen"] else 1
+
+
+def _recording(
+    recorder: Recorder | None, problem: InspectionProblem, scenario: InspectionScenario
+) -> Callable[[Bus], BusRecorder] | None:
+    """What ``execute_plan`` enters with its router session: a bus recorder (None: nothing)."""
+    if recorder is None:
+        return None
+    log_inspection_problem(
+        recorder.context,
+        list(problem.targets),
+        [v.xy for v in problem.viewpoints],
+        time.time_ns(),
+    )
+
+    def watch(bus: Bus) -> BusRecorder:
+        return BusRecorder(bus, recorder, fleet=scenario.fleet)
+
+    return watch

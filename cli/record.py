@@ -15,14 +15,13 @@ from collections.abc import Callable, Sequence
 from pathlib import Path
 from typing import NoReturn
 
+from cli.client_command import finish_parser, parse_client_args
 from cli.common import (
     USER_ERRORS,
     CliError,
     HelpFormatter,
     add_bus_arguments,
-    add_version,
     bus_config_from_args,
-    configure_logging,
     exit_process,
     fail,
     stop_on_signals,
@@ -36,7 +35,14 @@ from sims.endpoints import free_loopback_endpoint
 from sims.explore import ExploreRun, Progress, scenario_truth
 from sims.fleet import ExploreScenario, resolve_starts, run_in_process
 
-__all__ = ["build_parser", "explore_recorded", "main", "run"]
+__all__ = [
+    "add_record_arguments",
+    "build_parser",
+    "explore_recorded",
+    "main",
+    "open_recorder",
+    "run",
+]
 
 DESCRIPTION = """\
 Record every message a fleet publishes on the bus into an MCAP file (key as topic, receive
@@ -46,7 +52,6 @@ and routes as Foxglove channels. --live also serves them to Foxglove over a WebS
 
 example:
   tandem-record --out run.mcap --fleet default -e tcp/127.0.0.1:7447 --live"""
-DEFAULT_CONNECT = "tcp/127.0.0.1:7447"
 #: What this command reports as a user error (exit 2).
 ERRORS: tuple[type[Exception], ...] = (*USER_ERRORS, RecordingError)
 PROG = "tandem-record"
@@ -71,23 +76,17 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument(
         "--duration-s", type=float, default=None, help="stop after this many seconds"
     )
-    parser.add_argument("-v", "--verbose", action="store_true", help="log at INFO")
-    add_version(parser)
-    return parser
+    return finish_parser(parser)
 
 
 def main(argv: Sequence[str] | None = None) -> int:
     """Record until SIGINT, SIGTERM or ``--duration-s``."""
-    words = list(sys.argv[1:] if argv is None else argv)
     parser = build_parser()
-    args = parser.parse_args(words)
-    configure_logging(args.verbose, default=logging.WARNING)
+    args = parse_client_args(parser, argv)
     if args.out is None and not args.live:
         parser.error("give --out FILE, --live, or both")
     if args.duration_s is not None and not args.duration_s > 0:
         parser.error(f"--duration-s must be > 0, got {args.duration_s}")
-    if not args.connect and args.mode == "client":
-        args.connect = [DEFAULT_CONNECT]
     stop = stop_on_signals()
     timer = None
     try:
@@ -119,6 +118,38 @@ def main(argv: Sequence[str] | None = None) -> int:
     return stop.exit_code if stop.by_signal else 0
 
 
+def add_record_arguments(parser: argparse.ArgumentParser) -> None:
+    """``--record FILE`` and ``--live`` of the ``tandem-sim`` commands that run in-process."""
+    parser.add_argument(
+        "--record", type=Path, default=None, metavar="FILE", help="record the run to this MCAP file"
+    )
+    parser.add_argument(
+        "--live", action="store_true", help="serve the Foxglove live view on ws://localhost:8765"
+    )
+
+
+def open_recorder(
+    record: Path | None,
+    *,
+    live: bool,
+    live_port: int = DEFAULT_LIVE_PORT,
+    metadata: dict[str, str],
+    prog: str = "tandem-sim",
+) -> Recorder:
+    """A :class:`Recorder` for an in-process run; says where the live view is.
+
+    Raises:
+        CliError: the file exists or cannot be written, or the live port is taken.
+    """
+    try:
+        recorder = Recorder(record, live=live, port=live_port, metadata=metadata)
+    except RecordingError as exc:
+        raise CliError(str(exc)) from exc
+    if recorder.live_port is not None:
+        print(f"{prog}: live view on ws://localhost:{recorder.live_port}", file=sys.stderr)
+    return recorder
+
+
 def explore_recorded(
     scenario: ExploreScenario,
     *,
@@ -140,17 +171,12 @@ def explore_recorded(
     """
     truth, surface = scenario_truth(scenario)
     endpoint = free_loopback_endpoint()
-    try:
-        recorder = Recorder(
-            record,
-            live=live,
-            port=live_port,
-            metadata={"fleet": scenario.fleet, "world": scenario.world, "command": "tandem-sim"},
-        )
-    except RecordingError as exc:
-        raise CliError(str(exc)) from exc
-    if recorder.live_port is not None:
-        print(f"tandem-sim: live view on ws://localhost:{recorder.live_port}", file=sys.stderr)
+    recorder = open_recorder(
+        record,
+        live=live,
+        live_port=live_port,
+        metadata={"fleet": scenario.fleet, "world": scenario.world, "command": "tandem-sim"},
+    )
     done = threading.Event()
     failures: list[BaseException] = []
 

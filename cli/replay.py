@@ -4,25 +4,30 @@ from __future__ import annotations
 
 import argparse
 import json
-import logging
 import sys
 from collections.abc import Sequence
 from typing import NoReturn
 
+from cli.client_command import finish_parser, parse_client_args
 from cli.common import (
     USER_ERRORS,
     HelpFormatter,
     add_bus_arguments,
-    add_version,
     bus_config_from_args,
-    configure_logging,
     exit_process,
     fail,
     stop_on_signals,
 )
 from protocol.bus import Bus
 from protocol.errors import ConnectInterruptedError
-from recording import RecordingError, check_speed, read_recording, recording_summary, replay
+from recording import (
+    RecordingError,
+    StandIns,
+    check_speed,
+    read_recording,
+    recording_summary,
+    replay,
+)
 
 __all__ = ["build_parser", "main", "run"]
 
@@ -33,9 +38,12 @@ coordinator can be re-run on what the vehicles sent. The whole file is checked f
 truncated or corrupt file is refused and nothing is published. --info prints what the
 recording holds (counts, agents, distances, map size) and publishes nothing.
 
+--as-agents re-runs a coordinator on the mission: start `tandem-coordinator --fleet replay`
+first, then replay with --as-agents --fleet replay; the coordinator admits the recorded
+agents and fuses what they sent.
+
 example:
   tandem-replay run.mcap --speed 4 --fleet replay -e tcp/127.0.0.1:7447"""
-DEFAULT_CONNECT = "tcp/127.0.0.1:7447"
 #: What this command reports as a user error (exit 2).
 ERRORS: tuple[type[Exception], ...] = (*USER_ERRORS, RecordingError)
 PROG = "tandem-replay"
@@ -71,23 +79,32 @@ def build_parser() -> argparse.ArgumentParser:
         help="wait this long for a subscriber to match before the first put",
     )
     parser.add_argument(
+        "--as-agents",
+        action="store_true",
+        help="publish the agents' streams only and stand in for the recorded agents (hold "
+        "their liveliness tokens, answer their map resync queries), so a fresh "
+        "tandem-coordinator on the replay's fleet admits them and is re-run on the mission",
+    )
+    parser.add_argument(
+        "--linger-s",
+        type=float,
+        default=2.0,
+        help="with --as-agents: keep standing in this long after the last message",
+    )
+    parser.add_argument(
         "--info", action="store_true", help="print the recording's summary (JSON) and exit"
     )
-    parser.add_argument("-v", "--verbose", action="store_true", help="log at INFO")
-    add_version(parser)
-    return parser
+    return finish_parser(parser)
 
 
 def main(argv: Sequence[str] | None = None) -> int:
     """Check the file, then publish its messages (or describe it with --info)."""
-    words = list(sys.argv[1:] if argv is None else argv)
     parser = build_parser()
-    args = parser.parse_args(words)
-    configure_logging(args.verbose, default=logging.WARNING)
+    args = parse_client_args(parser, argv)
     if not args.wait_s >= 0:
         parser.error(f"--wait-s must be >= 0, got {args.wait_s}")
-    if not args.connect and args.mode == "client":
-        args.connect = [DEFAULT_CONNECT]
+    if not args.linger_s >= 0:
+        parser.error(f"--linger-s must be >= 0, got {args.linger_s}")
     stop = stop_on_signals()
     try:
         recording = read_recording(args.recording)
@@ -95,6 +112,7 @@ def main(argv: Sequence[str] | None = None) -> int:
             print(json.dumps(recording_summary(recording), indent=2))
             return 0
         with Bus(bus_config_from_args(args), stop=stop) as bus:
+            stand_ins = StandIns(bus, recording, fleet=args.fleet) if args.as_agents else None
             result = replay(
                 bus,
                 recording,
@@ -102,6 +120,9 @@ def main(argv: Sequence[str] | None = None) -> int:
                 fleet=args.fleet,
                 wait_s=args.wait_s,
                 stop=stop,
+                agents_only=args.as_agents,
+                stand_ins=stand_ins,
+                linger_s=args.linger_s,
             )
     except ConnectInterruptedError:
         return stop.exit_code

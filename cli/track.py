@@ -1,7 +1,8 @@
 """``tandem-sim track``: MAVs over water track drifting targets, one SATA solve per step.
 
 Parse -> :class:`~sims.tracking_runs.TrackConfig` -> :func:`~sims.tracking_runs.run_track`
--> write ``steps.csv``, ``summary.json`` and ``tracked.png`` under ``--out``. The
+-> write ``steps.csv``, ``summary.json`` and ``tracked.png`` under ``--out``; ``--record
+FILE`` and ``--live`` draw every step's targets and MAV footprints in Foxglove. The
 ``--algorithm`` choices are the runner registry :data:`~sims.tracking_runs.RUNNERS`: the
 coordinator's solvers and ``p2p`` (the local algorithm over Zenoh, one session per MAV).
 """
@@ -9,20 +10,24 @@ coordinator's solvers and ``p2p`` (the local algorithm over Zenoh, one session p
 from __future__ import annotations
 
 import argparse
+import contextlib
 import json
 import sys
+import time
 from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
 from cli.common import USER_ERRORS, HelpFormatter, check_out_dir, fail, stop_on_signals
+from cli.record import add_record_arguments, open_recorder
 from cli.track_solve import add_local_arguments
 from experiments.errors import ExperimentError
 from experiments.plots.tracking import plot_track
 from experiments.tables import write_rows
+from recording.missions import TrackingView
 from sims.errors import SimError
 from sims.tracking_runs import RUNNERS, TrackConfig, run_track
-from sims.tracking_sim import TrackScenario
+from sims.tracking_sim import StepView, TrackScenario
 
 __all__ = ["register", "run"]
 
@@ -99,6 +104,7 @@ def register(subparsers: argparse._SubParsersAction[argparse.ArgumentParser]) ->
         help="deprecated spelling of --listen",
     )
     p.add_argument("--out", type=Path, default=Path("out/track"), help="folder for the results")
+    add_record_arguments(p)
     p.set_defaults(func=run)
 
 
@@ -133,7 +139,27 @@ def run(args: argparse.Namespace) -> int:
         config = _config(args)
         check_out_dir(args.out)
         stop = stop_on_signals()
-        result = run_track(config, stop=stop)
+        recorder = None
+        if args.record is not None or args.live:
+            recorder = open_recorder(
+                args.record,
+                live=args.live,
+                metadata={"command": PROG, "algorithm": config.algorithm},
+                prog=PROG,
+            )
+        with recorder if recorder is not None else contextlib.nullcontext():
+            on_step = None
+            if recorder is not None:
+                view = TrackingView(
+                    recorder.context,
+                    fov=config.scenario.fov,
+                    fov_size_m=config.scenario.fov_size_m,
+                )
+
+                def on_step(frame: StepView) -> None:
+                    view.step(frame.robot_xy, frame.target_xy, frame.seen, time.time_ns())
+
+            result = run_track(config, stop=stop, on_step=on_step)
         summary = result.to_dict()
         write_rows(args.out / "steps.csv", result.rows())
         summary_path = args.out / "summary.json"

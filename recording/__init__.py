@@ -17,6 +17,7 @@ from recording.recorder import (
     run_recorder,
 )
 from recording.replay import ReplayResult, check_speed, replay, retarget
+from recording.stand_in import StandIns, recorded_agents
 from recording.summary import final_maps, recording_summary
 from recording.view import FleetView
 
@@ -32,12 +33,14 @@ __all__ = [
     "RecordingError",
     "RecordingFileError",
     "ReplayResult",
+    "StandIns",
     "agent_color",
     "agent_color_hex",
     "check_speed",
     "final_maps",
     "fleet_pattern",
     "read_recording",
+    "recorded_agents",
     "recording_summary",
     "replay",
     "retarget",

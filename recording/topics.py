@@ -20,6 +20,7 @@ __all__ = [
     "RESYNC_SUFFIX",
     "TOPIC_AGENTS",
     "TOPIC_ASSIGNMENTS",
+    "TOPIC_FOV",
     "TOPIC_FRONTIERS",
     "TOPIC_MAP",
     "TOPIC_PATHS",
@@ -27,6 +28,8 @@ __all__ = [
     "TOPIC_PRESENCE",
     "TOPIC_ROUTES",
     "TOPIC_RUN",
+    "TOPIC_TARGETS",
+    "TOPIC_VIEWPOINTS",
     "is_bus_topic",
     "pose_topic",
     "qos_of_key",
@@ -51,6 +54,9 @@ TOPIC_PLANS: Final = "/scene/plans"  # SceneUpdate: the path the coordinator pla
 TOPIC_ASSIGNMENTS: Final = "/scene/assignments"  # SceneUpdate: agent-to-goal lines, goals
 TOPIC_FRONTIERS: Final = "/scene/frontiers"  # SceneUpdate: frontier cells of the merged map
 TOPIC_ROUTES: Final = "/scene/routes"  # SceneUpdate: watchman tours and their viewpoints
+TOPIC_TARGETS: Final = "/scene/targets"  # SceneUpdate: inspection or tracking targets
+TOPIC_VIEWPOINTS: Final = "/scene/viewpoints"  # SceneUpdate: candidate watchman viewpoints
+TOPIC_FOV: Final = "/scene/fov"  # SceneUpdate: each tracking MAV and its camera footprint
 TOPIC_RUN: Final = "/run"  # JSON: the coordinator's iteration and run state
 TOPIC_PRESENCE: Final = "/presence"  # JSON: liveliness joins and drops
 DERIVED_TOPICS: Final = (

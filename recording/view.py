@@ -4,9 +4,10 @@
 Foxglove well-known messages on a :class:`foxglove.Context`'s channels: the merged
 occupancy grid of each layer, vehicle markers and poses, driven and planned paths,
 assignments (agent-to-goal lines), the merged map's frontier cells, watchman routes with
-their viewpoints, and the run state. The merged grid is the join of every map delta seen on
-the bus (the agents' and the coordinator's broadcasts) in a :class:`gridmap.replica.MapReplica`
-per layer, so it is the coordinator's fused map however the messages interleave.
+their viewpoints, the paths inspection robots report, and the run state. The merged grid
+is the join of every map delta seen on the bus (the agents' and the coordinator's
+broadcasts) in a :class:`gridmap.replica.MapReplica` per layer, so it is the coordinator's
+fused map however the messages interleave.
 
 Bad payloads are counted by error class in :attr:`FleetView.rejected` and never stop a
 recording (STYLE.md "Errors"). A delta that arrives after a gap in its sender's numbering
@@ -38,6 +39,7 @@ from protocol.messages import (
     AgentStatus,
     Assignment,
     CoordStatus,
+    InspectionReport,
     Layer,
     MapDelta,
     Message,
@@ -172,6 +174,8 @@ class FleetView:
             self._take_assignment(message, t_ns)
         elif isinstance(message, Route):
             self._take_route(message, t_ns)
+        elif isinstance(message, InspectionReport):
+            self._take_inspection(message, t_ns)
         elif isinstance(message, CoordStatus):
             self._run.log(
                 {
@@ -283,6 +287,17 @@ class FleetView:
                 ids[1], agent, np.asarray(planned), frame, t_ns, thickness_m=0.03, alpha=0.5
             )
             self._plans.log(SceneUpdate(entities=[plan]), log_time=t_ns)
+
+    def _take_inspection(self, report: InspectionReport, t_ns: int) -> None:
+        agent = report.agent_id
+        frame = self._frame(agent)
+        if report.path_xy.shape[0] >= 2:
+            entity = scene.path_entity(
+                f"path/{agent}/inspection", agent, report.path_xy, frame, t_ns
+            )
+            self._paths.log(SceneUpdate(entities=[entity]), log_time=t_ns)
+        z = self._where[agent].z_m if agent in self._where else 0.0
+        self._move(agent, _Where(report.x_m, report.y_m, z, report.yaw_rad, frame), t_ns)
 
     def _take_route(self, route: Route, t_ns: int) -> None:
         stops = [(float(route.path_xy[i, 0]), float(route.path_xy[i, 1])) for i in route.stops]

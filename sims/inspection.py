@@ -9,8 +9,10 @@ and which targets the cameras actually saw.
 
 from __future__ import annotations
 
+import contextlib
 import math
 import threading
+from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
@@ -107,9 +109,17 @@ class InspectionScenario:
 
 
 def execute_plan(
-    problem: InspectionProblem, plan: WatchmanPlan, scenario: InspectionScenario
+    problem: InspectionProblem,
+    plan: WatchmanPlan,
+    scenario: InspectionScenario,
+    *,
+    watch: Callable[[Bus], contextlib.AbstractContextManager[object]] | None = None,
 ) -> InspectionRun:
-    """Fly/drive the plan with one simulated robot per tour, in this process."""
+    """Fly/drive the plan with one simulated robot per tour, in this process.
+
+    ``watch`` is entered with the fleet's router session before any robot starts and left
+    after the run (a bus recorder: it sees every message of the run).
+    """
     routes = routes_from_plan(problem, plan)
     robot_index = {agent: i for i, agent in enumerate(routes)}
     endpoint = free_loopback_endpoint()
@@ -140,7 +150,10 @@ def execute_plan(
             stop.set()
 
     service = InspectionServiceConfig(fleet=scenario.fleet)
-    with Bus(BusConfig(mode="router", listen=(endpoint,), shared_memory=False)) as bus:
+    with (
+        Bus(BusConfig(mode="router", listen=(endpoint,), shared_memory=False)) as bus,
+        watch(bus) if watch is not None else contextlib.nullcontext(),
+    ):
         threads = [
             threading.Thread(target=robot_main, args=(a, r), daemon=True) for a, r in routes.items()
         ]

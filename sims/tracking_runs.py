@@ -26,7 +26,7 @@ from coordinator.tracking.solver import SolverFactory, SolverOptions, TrackingSo
 from sims.endpoints import free_loopback_endpoint
 from sims.errors import TrackingRunError
 from sims.tracking_p2p import P2PConfig, P2PFleet, P2PSolver
-from sims.tracking_sim import StepRecord, TrackScenario, run_scenario
+from sims.tracking_sim import StepRecord, StepView, TrackScenario, run_scenario
 
 __all__ = ["RUNNERS", "Runner", "RunnerOptions", "TrackConfig", "TrackRun", "run_track"]
 
@@ -150,8 +150,15 @@ class TrackRun:
         }
 
 
-def run_track(config: TrackConfig, stop: threading.Event | None = None) -> TrackRun:
+def run_track(
+    config: TrackConfig,
+    stop: threading.Event | None = None,
+    *,
+    on_step: Callable[[StepView], None] | None = None,
+) -> TrackRun:
     """Run ``config``'s scenario with its runner; setting ``stop`` ends it after a step.
+
+    ``on_step`` is told where the MAVs and targets are after each step.
 
     Raises:
         TrackingRunError: the p2p fleet failed a step.
@@ -165,5 +172,5 @@ def run_track(config: TrackConfig, stop: threading.Event | None = None) -> Track
         endpoint=config.endpoint,
     )
     with RUNNERS[config.algorithm](options) as solver:
-        steps = run_scenario(config.scenario, solver, rng, stop=stop)
+        steps = run_scenario(config.scenario, solver, rng, stop=stop, on_step=on_step)
     return TrackRun(config=config, steps=tuple(steps))

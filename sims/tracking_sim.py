@@ -11,10 +11,12 @@ from __future__ import annotations
 
 import math
 import threading
+from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Literal
 
 import numpy as np
+import numpy.typing as npt
 
 from coordinator.tracking.dynamic import (
     CircularFov,
@@ -29,7 +31,7 @@ from coordinator.tracking.solver import TrackingSolver
 from sims.errors import TrackingRunError
 from sims.tracking_motion import ExpandingPlume, LinearDrift, TargetMotion
 
-__all__ = ["StepRecord", "TrackScenario", "run_scenario"]
+__all__ = ["StepRecord", "StepView", "TrackScenario", "run_scenario"]
 
 
 @dataclass(frozen=True, slots=True, kw_only=True)
@@ -95,16 +97,28 @@ class StepRecord:
     bytes_received: int = 0
 
 
+@dataclass(frozen=True, slots=True, kw_only=True)
+class StepView:
+    """Where everything is after one step (what a recording or a live view shows)."""
+
+    step: int
+    robot_xy: npt.NDArray[np.float64]
+    target_xy: npt.NDArray[np.float64]
+    seen: npt.NDArray[np.bool_]
+
+
 def run_scenario(
     scenario: TrackScenario,
     solver: TrackingSolver,
     rng: np.random.Generator,
     *,
     stop: threading.Event | None = None,
+    on_step: Callable[[StepView], None] | None = None,
 ) -> list[StepRecord]:
     """Run every step; ``tracked`` counts targets truly inside some MAV's FoV after moving.
 
     Setting ``stop`` ends the run before its next step (the records so far are returned).
+    ``on_step`` is told the MAVs' and targets' positions after each step.
     """
     motion = scenario.target_motion(rng)
     fov = scenario.field_of_view()
@@ -132,6 +146,10 @@ def run_scenario(
         for i in range(scenario.robots):
             seen |= fov.contains(robot_xy[i], truth)
         index = np.flatnonzero(seen)
+        if on_step is not None:
+            on_step(
+                StepView(step=step, robot_xy=robot_xy.copy(), target_xy=truth.copy(), seen=seen)
+            )
         kf.update(index, truth[index] + rng.normal(0.0, r_std, size=(index.size, 2)))
         out.append(
             StepRecord(

@@ -1,25 +1,24 @@
-"""A recorded in-process exploration: its map is in the file, and replay rebuilds it exactly.
-
-A fresh ExplorationCoordinator cannot be re-run on a replay alone (it admits agents by
-liveliness tokens and answers with new orders, which recorded agents cannot follow), so
-the replayed deltas are fused the way its fusion does it: one MapReplica over every
-agent's deltas on ``tandem/<fleet>/agent/*/map``.
-"""
+"""A recorded in-process exploration: its map is in the file, and replay rebuilds it exactly:
+in a plain fusion of the replayed deltas, and in a fresh coordinator that admits the
+replayed agents through their stand-ins (recording.stand_in)."""
 
 from __future__ import annotations
 
+import threading
 from pathlib import Path
 
 import numpy as np
 import pytest
 
 from cli.record import explore_recorded
+from coordinator.allocation import make_allocator
+from coordinator.services.exploration import CoordinatorConfig, ExplorationCoordinator, RunResult
 from gridmap.replica import MapReplica
 from protocol import codec
 from protocol.bus import Bus, BusConfig, wait_until
 from protocol.messages import MapDelta
 from protocol.port import Inbox
-from recording import final_maps, read_recording, replay
+from recording import StandIns, final_maps, read_recording, replay
 from sims.explore import ExploreRun
 from sims.fleet import ExploreScenario
 
@@ -79,3 +78,56 @@ def test_replaying_the_agents_deltas_rebuilds_the_merged_map_exactly(
 
         assert wait_until(fused_all, 15)
     np.testing.assert_array_equal(fusion.cells, run.result.cells)
+
+
+def test_a_fresh_coordinator_fed_by_a_replay_ends_with_the_recorded_merged_map(
+    recorded: tuple[ExploreRun, Path], endpoint: str
+) -> None:
+    """A new coordinator on another fleet, fed the agents' replayed messages, fuses exactly
+    the merged map of the recorded run (and admits every recorded agent)."""
+    run, path = recorded
+    recording = read_recording(path)
+    config = CoordinatorConfig(
+        fleet="again",
+        expected_agents=2,
+        max_iterations=run.result.iterations + 2,
+        join_timeout_s=30,
+        report_timeout_s=1,
+        map_wait_s=1,
+        partition_timeout_s=2,
+        epoch=7,
+    )
+    results: list[RunResult] = []
+    stop = threading.Event()
+    client = BusConfig(mode="client", connect=(endpoint,), shared_memory=False)
+    with (
+        Bus(BusConfig(mode="router", listen=(endpoint,), shared_memory=False)),
+        Bus(client) as coord_bus,
+    ):
+        coordinator = ExplorationCoordinator(
+            coord_bus, config, run.result.geometry, make_allocator("nearest")
+        )
+        thread = threading.Thread(target=lambda: results.append(coordinator.run(stop)))
+        thread.start()
+        try:
+            with Bus(client) as replay_bus:
+                stand_ins = StandIns(replay_bus, recording, fleet="again")
+                done = replay(
+                    replay_bus,
+                    recording,
+                    speed=4.0,
+                    fleet="again",
+                    wait_s=10,
+                    agents_only=True,
+                    stand_ins=stand_ins,
+                    linger_s=2.0,
+                )
+            # The stand-ins' tokens went with their session: the run ends without agents.
+            thread.join(60)
+        finally:
+            stop.set()
+            thread.join(10)
+    assert done.matched and results
+    result = results[0]
+    assert sorted(result.agents) == ["ugv1", "ugv2"]
+    np.testing.assert_array_equal(result.cells, run.result.cells)
