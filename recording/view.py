@@ -168,14 +168,12 @@ class FleetView:
                     _Where(message.x_m, message.y_m, message.z_m, 0.0, "map"),
                     t_ns,
                 )
-        elif isinstance(message, Report):
+        elif isinstance(message, Report | InspectionReport):
             self._take_report(message, t_ns)
         elif isinstance(message, Assignment):
             self._take_assignment(message, t_ns)
         elif isinstance(message, Route):
             self._take_route(message, t_ns)
-        elif isinstance(message, InspectionReport):
-            self._take_inspection(message, t_ns)
         elif isinstance(message, CoordStatus):
             self._run.log(
                 {
@@ -256,13 +254,13 @@ class FleetView:
         where = self._where.get(agent_id)
         return "map" if where is None else where.frame
 
-    def _take_report(self, report: Report, t_ns: int) -> None:
+    def _take_report(self, report: Report | InspectionReport, t_ns: int) -> None:
+        """A driven path (one entity per iteration, one per inspection) and where it ended."""
         agent = report.agent_id
         frame = self._frame(agent)
         if report.path_xy.shape[0] >= 2:
-            entity = scene.path_entity(
-                f"path/{agent}/{report.iteration}", agent, report.path_xy, frame, t_ns
-            )
+            part = report.iteration if isinstance(report, Report) else "inspection"
+            entity = scene.path_entity(f"path/{agent}/{part}", agent, report.path_xy, frame, t_ns)
             self._paths.log(SceneUpdate(entities=[entity]), log_time=t_ns)
         z = self._where[agent].z_m if agent in self._where else 0.0
         self._move(agent, _Where(report.x_m, report.y_m, z, report.yaw_rad, frame), t_ns)
@@ -287,17 +285,6 @@ class FleetView:
                 ids[1], agent, np.asarray(planned), frame, t_ns, thickness_m=0.03, alpha=0.5
             )
             self._plans.log(SceneUpdate(entities=[plan]), log_time=t_ns)
-
-    def _take_inspection(self, report: InspectionReport, t_ns: int) -> None:
-        agent = report.agent_id
-        frame = self._frame(agent)
-        if report.path_xy.shape[0] >= 2:
-            entity = scene.path_entity(
-                f"path/{agent}/inspection", agent, report.path_xy, frame, t_ns
-            )
-            self._paths.log(SceneUpdate(entities=[entity]), log_time=t_ns)
-        z = self._where[agent].z_m if agent in self._where else 0.0
-        self._move(agent, _Where(report.x_m, report.y_m, z, report.yaw_rad, frame), t_ns)
 
     def _take_route(self, route: Route, t_ns: int) -> None:
         stops = [(float(route.path_xy[i, 0]), float(route.path_xy[i, 1])) for i in route.stops]
