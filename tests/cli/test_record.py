@@ -224,3 +224,11 @@ def test_coordinator_records_its_fleet(tmp_path: Path) -> None:
         check=False,
     )
     assert again.returncode == 2 and "exists" in again.stderr
+
+
+def test_replay_refuses_a_negative_linger(capsys: pytest.CaptureFixture[str]) -> None:
+    """--linger-s must be >= 0: a usage error before the file is read."""
+    with pytest.raises(SystemExit) as exit_info:
+        replay_cli.main(["x.mcap", "--as-agents", "--linger-s", "-1"])
+    assert exit_info.value.code == 2
+    assert "--linger-s must be >= 0" in capsys.readouterr().err
