@@ -31,6 +31,7 @@ from foxglove.messages import (
 )
 
 from recording import scene, topics
+from recording.errors import RecordingError
 
 __all__ = ["FOV_SHAPES", "TrackingView", "log_inspection_problem", "mav_id", "points_entity"]
 
@@ -131,6 +132,9 @@ class TrackingView:
         fov: the footprint shape, ``square`` or ``circle``.
         fov_size_m: its half side or radius.
         frame: the frame everything is drawn in.
+
+    Raises:
+        RecordingError: an unknown footprint shape.
     """
 
     def __init__(
@@ -142,7 +146,7 @@ class TrackingView:
         frame: str = "map",
     ) -> None:
         if fov not in FOV_SHAPES:
-            raise ValueError(f"fov must be one of {FOV_SHAPES}, got {fov!r}")
+            raise RecordingError(f"fov must be one of {FOV_SHAPES}, got {fov!r}")
         self.context = context
         self.fov: Literal["square", "circle"] = fov
         self.fov_size_m = fov_size_m

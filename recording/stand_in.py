@@ -69,7 +69,6 @@ class StandInBus(Protocol):
 
 @dataclass(slots=True)
 class _Agent:
-    fleet: str
     agent_id: str
     replica: MapReplica | None = None
     epoch: int = -1
@@ -94,13 +93,8 @@ class StandIns:
             for zid in sorted(zids):
                 bus.declare_token(keys.alive_key(on, "agent", agent_id, zid))
             map_key = keys.agent_key(on, agent_id, "map")
-            self._agents[map_key] = _Agent(on, agent_id)
+            self._agents[map_key] = _Agent(agent_id)
             bus.serve(keys.agent_resync_key(on, agent_id), self.inbox, map_key)
-
-    @property
-    def agents(self) -> list[str]:
-        """The agent ids stood in for."""
-        return sorted(a.agent_id for a in self._agents.values())
 
     def sent(self, key: str, payload: bytes) -> None:
         """Note a payload the replay put on ``key`` (an agent's map delta is kept)."""
