@@ -4,9 +4,10 @@
 Foxglove well-known messages on a :class:`foxglove.Context`'s channels: the merged
 occupancy grid of each layer, vehicle markers and poses, driven and planned paths,
 assignments (agent-to-goal lines), the merged map's frontier cells, watchman routes with
-their viewpoints, and the run state. The merged grid is the join of every map delta seen on
-the bus (the agents' and the coordinator's broadcasts) in a :class:`gridmap.replica.MapReplica`
-per layer, so it is the coordinator's fused map however the messages interleave.
+their viewpoints, the paths inspection robots report, and the run state. The merged grid
+is the join of every map delta seen on the bus (the agents' and the coordinator's
+broadcasts) in a :class:`gridmap.replica.MapReplica` per layer, so it is the coordinator's
+fused map however the messages interleave.
 
 Bad payloads are counted by error class in :attr:`FleetView.rejected` and never stop a
 recording (STYLE.md "Errors"). A delta that arrives after a gap in its sender's numbering
@@ -38,6 +39,7 @@ from protocol.messages import (
     AgentStatus,
     Assignment,
     CoordStatus,
+    InspectionReport,
     Layer,
     MapDelta,
     Message,
@@ -166,7 +168,7 @@ class FleetView:
                     _Where(message.x_m, message.y_m, message.z_m, 0.0, "map"),
                     t_ns,
                 )
-        elif isinstance(message, Report):
+        elif isinstance(message, Report | InspectionReport):
             self._take_report(message, t_ns)
         elif isinstance(message, Assignment):
             self._take_assignment(message, t_ns)
@@ -252,13 +254,13 @@ class FleetView:
         where = self._where.get(agent_id)
         return "map" if where is None else where.frame
 
-    def _take_report(self, report: Report, t_ns: int) -> None:
+    def _take_report(self, report: Report | InspectionReport, t_ns: int) -> None:
+        """A driven path (one entity per iteration, one per inspection) and where it ended."""
         agent = report.agent_id
         frame = self._frame(agent)
         if report.path_xy.shape[0] >= 2:
-            entity = scene.path_entity(
-                f"path/{agent}/{report.iteration}", agent, report.path_xy, frame, t_ns
-            )
+            part = report.iteration if isinstance(report, Report) else "inspection"
+            entity = scene.path_entity(f"path/{agent}/{part}", agent, report.path_xy, frame, t_ns)
             self._paths.log(SceneUpdate(entities=[entity]), log_time=t_ns)
         z = self._where[agent].z_m if agent in self._where else 0.0
         self._move(agent, _Where(report.x_m, report.y_m, z, report.yaw_rad, frame), t_ns)
