@@ -6,30 +6,29 @@ import argparse
 import dataclasses
 import logging
 import sys
-import time
-import tomllib
 from collections.abc import Sequence
 from typing import NoReturn
 
 from agents.base import AgentConfig
 from cli.common import (
     USER_ERRORS,
-    ConfigFile,
     HelpFormatter,
     ListWorlds,
     add_bus_arguments,
+    add_config_file,
+    add_vehicle_arguments,
     add_version,
     bus_config_from_args,
+    config_from_args,
     configure_logging,
     exit_process,
     fail,
-    overrides,
+    new_epoch,
     parse_xy,
     stop_on_signals,
 )
 from gridmap.fingerprint import map_fingerprint
 from protocol.bus import Bus
-from protocol.config import ConfigError, config_from_mapping
 from protocol.errors import ConnectInterruptedError
 
 PROG = "tandem-agent"
@@ -108,14 +107,13 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument(
         "--start", type=parse_xy, required=True, help="start X,Y in metres (map frame)"
     )
-    parser.add_argument(
-        "--speed-mps", type=float, default=sim.speed_mps, help="vehicle speed in m/s"
-    )
-    parser.add_argument(
-        "--robot-radius-m",
-        type=float,
-        default=sim.robot_radius_m,
-        help="vehicle radius: paths keep this far from walls",
+    add_vehicle_arguments(
+        parser,
+        vehicle="the vehicle's",
+        robot_radius_m=sim.robot_radius_m,
+        speed_mps=sim.speed_mps,
+        laser_range_m=sim.laser_range_m,
+        horizon_m=_DEFAULTS.horizon_m,
     )
     parser.add_argument(
         "--altitude-m",
@@ -124,19 +122,10 @@ def build_parser() -> argparse.ArgumentParser:
         help="a MAV's flying height above the floor (above every desk of the world)",
     )
     parser.add_argument(
-        "--laser-range-m", type=float, default=sim.laser_range_m, help="a UGV's laser range in m"
-    )
-    parser.add_argument(
         "--laser-resolution-deg",
         type=float,
         default=sim.laser_resolution_deg,
         help="angle between a UGV's laser rays in degrees",
-    )
-    parser.add_argument(
-        "--horizon-m",
-        type=float,
-        default=_DEFAULTS.horizon_m,
-        help="distance driven per iteration before replanning",
     )
     parser.add_argument(
         "--sense-step-m",
@@ -144,11 +133,7 @@ def build_parser() -> argparse.ArgumentParser:
         default=_DEFAULTS.sense_step_m,
         help="distance between two scans while driving",
     )
-    parser.add_argument(
-        "--config",
-        action=ConfigFile,
-        help="an AgentConfig TOML file; flags given on the command line override it",
-    )
+    add_config_file(parser, "AgentConfig")
     parser.add_argument("--list-worlds", action=ListWorlds)
     add_version(parser)
     add_bus_arguments(parser, default_mode="client")
@@ -157,21 +142,15 @@ def build_parser() -> argparse.ArgumentParser:
 
 def _config(args: argparse.Namespace, argv: Sequence[str]) -> AgentConfig:
     """The agent's config: the --config file (if any), then every flag given explicitly."""
-    changes = overrides(args, argv, build_parser(), _CONFIG_FLAGS)
-    # A process identity, not simulation logic: a restarted agent is a new epoch.
-    changes["epoch"] = time.time_ns() // 1000
-    if args.config is None:
-        return AgentConfig(**changes)
-    try:
-        with args.config.open("rb") as handle:
-            data = tomllib.load(handle)
-    except OSError as exc:
-        raise ConfigError(f"cannot read config file {args.config}: {exc}") from exc
-    except tomllib.TOMLDecodeError as exc:
-        raise ConfigError(f"{args.config} is not valid TOML: {exc}") from exc
-    data.setdefault("agent_id", args.id)
-    base = config_from_mapping(AgentConfig, data, where=str(args.config))
-    return dataclasses.replace(base, **changes)
+    return config_from_args(
+        AgentConfig,
+        args,
+        argv,
+        build_parser(),
+        _CONFIG_FLAGS,
+        file_defaults={"agent_id": args.id},
+        epoch=new_epoch(),
+    )
 
 
 def main(argv: Sequence[str] | None = None) -> int:

@@ -9,17 +9,19 @@ from __future__ import annotations
 
 import argparse
 import contextlib
+import dataclasses
 import logging
 import math
 import os
 import signal
 import sys
 import threading
+import time
 import warnings
 from collections.abc import Callable, Mapping, Sequence
 from pathlib import Path
 from types import FrameType
-from typing import Any, NoReturn
+from typing import TYPE_CHECKING, Any, NoReturn, TypeVar
 
 from agents.errors import AgentError
 from coordinator.errors import CoordinatorError
@@ -27,6 +29,7 @@ from gridmap.errors import GridMapError
 from gridmap.map_server import load_map
 from gridmap.occupancy import OccupancyMap
 from protocol.bus import MODES, BusConfig, Mode
+from protocol.config import config_from_mapping, read_toml
 from protocol.errors import ProtocolError
 
 __all__ = [
@@ -37,10 +40,13 @@ __all__ = [
     "ListWorlds",
     "StopSignal",
     "add_bus_arguments",
+    "add_config_file",
     "add_quick",
+    "add_vehicle_arguments",
     "add_version",
     "bus_config_from_args",
     "check_out_dir",
+    "config_from_args",
     "configure_logging",
     "exit_process",
     "fail",
@@ -48,6 +54,7 @@ __all__ = [
     "is_map_path",
     "is_world_file",
     "load_occupancy",
+    "new_epoch",
     "overrides",
     "parse_xy",
     "stop_on_signals",
@@ -211,6 +218,83 @@ def overrides(
     }
 
 
+if TYPE_CHECKING:
+    from _typeshed import DataclassInstance
+
+C = TypeVar("C", bound="DataclassInstance")
+
+
+def config_from_args(
+    cls: type[C],
+    args: argparse.Namespace,
+    argv: Sequence[str],
+    parser: argparse.ArgumentParser,
+    flags: Mapping[str, str],
+    *,
+    file_defaults: Mapping[str, Any] | None = None,
+    **fixed: Any,
+) -> C:
+    """A command's ``...Config``: the ``--config`` file (if any), then the flags given.
+
+    Without ``--config`` every flag of ``flags`` (destination -> field) sets its field; with
+    it, only the flags written in ``argv`` override the file. ``file_defaults`` are fields a
+    file may leave out (an agent's id comes from ``--id``); ``fixed`` always wins.
+
+    Raises:
+        ConfigError: the file cannot be read, is not TOML, or holds unknown keys or bad values.
+    """
+    data = dict(file_defaults or {})
+    if args.config is not None:
+        data.update(read_toml(args.config))
+    base = config_from_mapping(cls, data, where=str(args.config or "the command line"))
+    return dataclasses.replace(base, **overrides(args, argv, parser, flags), **fixed)
+
+
+def new_epoch() -> int:
+    """A process identity, not simulation logic: a restarted process is a new epoch (µs)."""
+    return time.time_ns() // 1000
+
+
+def add_config_file(parser: argparse.ArgumentParser, config_class: str) -> None:
+    """``--config FILE.toml``: the command's ``config_class`` settings, flags on top."""
+    parser.add_argument(
+        "--config",
+        action=ConfigFile,
+        help=f"a {config_class} TOML file; flags given on the command line override it",
+    )
+
+
+def add_vehicle_arguments(
+    parser: argparse.ArgumentParser,
+    *,
+    vehicle: str,
+    robot_radius_m: float,
+    speed_mps: float,
+    laser_range_m: float,
+    horizon_m: float,
+) -> None:
+    """The flags that mean one thing, with one default, wherever a vehicle is described
+    (``tandem-agent`` for its one vehicle, ``tandem-sim explore`` for every UGV)."""
+    parser.add_argument(
+        "--robot-radius-m",
+        type=float,
+        default=robot_radius_m,
+        help=f"{vehicle} radius: paths keep this far from walls",
+    )
+    parser.add_argument(
+        "--speed-mps", type=float, default=speed_mps, help=f"{vehicle} speed in m/s"
+    )
+    parser.add_argument(
+        "--laser-range-m", type=float, default=laser_range_m, help="a UGV's laser range in m"
+    )
+    parser.add_argument(
+        "--horizon-m",
+        type=float,
+        default=horizon_m,
+        help="distance driven per iteration before replanning",
+    )
+
+
 class ConfigFile(argparse.Action):
     """``--config FILE.toml``: the command's own settings (a ``...Config`` TOML file).
 
@@ -267,10 +351,17 @@ def add_quick(parser: argparse.ArgumentParser, quick: dict[str, object]) -> None
                 if getattr(namespace, dest) == parser.get_default(dest):
                     setattr(namespace, dest, value)
 
-    sizes = ", ".join(f"{d.replace('_', '-')} {v}" for d, v in quick.items())
+    sizes = ", ".join(f"{d.replace('_', '-')} {_as_written(v)}" for d, v in quick.items())
     parser.add_argument(
         "--quick", action=Quick, help=f"a small run in seconds ({sizes}); explicit flags win"
     )
+
+
+def _as_written(value: object) -> str:
+    """A value as it is written on the command line: a tuple as ``4,8``."""
+    if isinstance(value, tuple):
+        return ",".join(str(v) for v in value)
+    return str(value)
 
 
 def is_map_path(name_or_yaml: str) -> bool:

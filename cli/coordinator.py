@@ -15,7 +15,6 @@ import contextlib
 import dataclasses
 import json
 import logging
-import time
 from collections.abc import Iterator, Sequence
 from pathlib import Path
 from typing import NoReturn
@@ -26,13 +25,14 @@ import numpy.typing as npt
 from cli.common import (
     USER_ERRORS,
     CliError,
-    ConfigFile,
     HelpFormatter,
     ListWorlds,
     add_bus_arguments,
+    add_config_file,
     add_version,
     bus_config_from_args,
     check_out_dir,
+    config_from_args,
     configure_logging,
     exit_process,
     fail,
@@ -40,7 +40,7 @@ from cli.common import (
     is_map_path,
     is_world_file,
     load_occupancy,
-    overrides,
+    new_epoch,
     stop_on_signals,
 )
 from coordinator.allocation import ALLOCATORS, make_allocator
@@ -116,11 +116,7 @@ def build_parser() -> argparse.ArgumentParser:
         default=_DEFAULTS.report_timeout_s,
         help="how long to wait for an iteration's reports",
     )
-    parser.add_argument(
-        "--config",
-        action=ConfigFile,
-        help="a CoordinatorConfig TOML file; flags given on the command line override it",
-    )
+    add_config_file(parser, "CoordinatorConfig")
     parser.add_argument(
         "--out",
         type=Path,
@@ -147,16 +143,15 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def _config(args: argparse.Namespace, argv: Sequence[str]) -> CoordinatorConfig:
+    """The coordinator's config: the --config file (if any), then every flag given explicitly."""
     parser = build_parser()
-    base = CoordinatorConfig() if args.config is None else CoordinatorConfig.from_file(args.config)
-    changes = overrides(args, argv, parser, _CONFIG_FLAGS)
+    config = config_from_args(
+        CoordinatorConfig, args, argv, parser, _CONFIG_FLAGS, epoch=new_epoch()
+    )
     if args.config is None or "robot_radius_m" in flags_given(parser, argv):
-        changes["exploration"] = dataclasses.replace(
-            base.exploration, robot_radius_m=args.robot_radius_m
-        )
-    # A process identity, not simulation logic: a restarted coordinator is a new epoch.
-    changes["epoch"] = time.time_ns() // 1000
-    return dataclasses.replace(base, **changes)
+        exploration = dataclasses.replace(config.exploration, robot_radius_m=args.robot_radius_m)
+        config = dataclasses.replace(config, exploration=exploration)
+    return config
 
 
 def _surface(name: str, result: RunResult) -> npt.NDArray[np.bool_] | None:

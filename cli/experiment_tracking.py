@@ -46,6 +46,11 @@ def _ints(text: str) -> tuple[int, ...]:
         ) from None
 
 
+def _csv(values: tuple[int, ...]) -> str:
+    """A default as the user writes it (``4,8``); argparse parses a string default with ``type``."""
+    return ",".join(str(v) for v in values)
+
+
 def register(subparsers: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
     """Add ``tracking`` to the ``experiment`` sub-commands."""
     d = ExperimentConfig()
@@ -62,16 +67,18 @@ def register(subparsers: argparse._SubParsersAction[argparse.ArgumentParser]) ->
         help="the authors' t50 files, freshly generated instances, or both",
     )
     p.add_argument("--data-dir", type=Path, default=DEFAULT_DATA, help="folder holding t50/")
-    p.add_argument("--robots", type=_ints, default=d.robots, help="robot counts, comma-separated")
-    p.add_argument("--targets", type=_ints, default=d.targets, help="generated source only")
-    p.add_argument("--degrees", type=_ints, default=d.degrees, help="average target degrees")
+    p.add_argument(
+        "--robots", type=_ints, default=_csv(d.robots), help="robot counts, comma-separated"
+    )
+    p.add_argument("--targets", type=_ints, default=_csv(d.targets), help="generated source only")
+    p.add_argument("--degrees", type=_ints, default=_csv(d.degrees), help="average target degrees")
     p.add_argument("--instances", type=int, default=d.instances, help="instances per setting")
     add_local_arguments(p)
-    p.add_argument("--h-values", type=_ints, default=(1, 2, 3), help="h sweep (empty: skip)")
+    p.add_argument("--h-values", type=_ints, default="1,2,3", help="h sweep (empty: skip)")
     p.add_argument(
         "--h-setting",
         type=_ints,
-        default=(50, 4, 12),
+        default="50,4,12",
         help="targets,degree,robots of the generated instances of the h sweep",
     )
     p.add_argument("--seed", type=int, default=d.seed, help="seeds the generator and random")

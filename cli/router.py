@@ -12,9 +12,9 @@ from typing import NoReturn
 
 from cli.common import (
     USER_ERRORS,
-    ConfigFile,
     HelpFormatter,
     add_bus_arguments,
+    add_config_file,
     add_version,
     bus_config_from_args,
     configure_logging,
@@ -45,11 +45,7 @@ def build_parser() -> argparse.ArgumentParser:
     add_bus_arguments(parser, default_mode="router")
     parser.add_argument("--fleet", default="default", help="fleet name (one key chunk)")
     parser.add_argument("--id", default="router", help="name of this router's liveliness token")
-    parser.add_argument(
-        "--config",
-        action=ConfigFile,
-        help="a BusConfig TOML file; flags given on the command line override it",
-    )
+    add_config_file(parser, "BusConfig")
     add_version(parser)
     return parser
 

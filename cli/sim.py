@@ -10,7 +10,6 @@ import argparse
 import dataclasses
 import importlib
 import json
-import re
 import sys
 import warnings
 from collections.abc import Sequence
@@ -20,20 +19,22 @@ from typing import Any, NoReturn
 from cli.common import (
     USER_ERRORS,
     CliError,
-    ConfigFile,
     HelpFormatter,
     ListWorlds,
     StopSignal,
+    add_config_file,
+    add_vehicle_arguments,
     add_version,
     check_out_dir,
+    config_from_args,
     configure_logging,
     exit_process,
     fail,
-    overrides,
     stop_on_signals,
 )
 from coordinator.allocation import ALLOCATORS
 from coordinator.services.exploration import RunResult
+from coordinator.services.team import natural_key
 from experiments.errors import ExperimentError
 from sims.errors import SimError
 from sims.fleet import ExploreScenario, FleetStoppedError
@@ -126,29 +127,15 @@ def _register_explore(subparsers: argparse._SubParsersAction[argparse.ArgumentPa
     parser.add_argument(
         "--max-iterations", type=int, default=defaults.max_iterations, help="stop after this many"
     )
-    parser.add_argument(
-        "--robot-radius-m",
-        type=float,
-        default=defaults.robot_radius_m,
-        help="UGV radius: paths keep this far from walls",
+    add_vehicle_arguments(
+        parser,
+        vehicle="UGV",
+        robot_radius_m=defaults.robot_radius_m,
+        speed_mps=defaults.speed_mps,
+        laser_range_m=defaults.laser_range_m,
+        horizon_m=defaults.horizon_m,
     )
-    parser.add_argument(
-        "--speed-mps", type=float, default=defaults.speed_mps, help="UGV speed in m/s"
-    )
-    parser.add_argument(
-        "--laser-range-m", type=float, default=defaults.laser_range_m, help="laser range in m"
-    )
-    parser.add_argument(
-        "--horizon-m",
-        type=float,
-        default=defaults.horizon_m,
-        help="distance driven per iteration before replanning",
-    )
-    parser.add_argument(
-        "--config",
-        action=ConfigFile,
-        help="an ExploreScenario TOML file; flags given on the command line override it",
-    )
+    add_config_file(parser, "ExploreScenario")
     parser.add_argument("--out", type=Path, default=Path("out"), help="folder for the results")
     parser.add_argument(
         "--save-map",
@@ -184,14 +171,12 @@ def _mav_count(text: str) -> int | str:
 
 def _scenario(args: argparse.Namespace, argv: Sequence[str]) -> ExploreScenario:
     """The scenario: the --config file (if any), then every flag given explicitly."""
-    if args.config is None:
-        base = ExploreScenario(world=args.world)
-    else:
-        base = ExploreScenario.from_file(args.config)
-    changes = overrides(args, argv, args.parser, _SCENARIO_FLAGS)
-    if changes.get("mavs") == "auto":
-        del changes["mavs"]
-    scenario = dataclasses.replace(base, **changes)
+    flags = dict(_SCENARIO_FLAGS)
+    if args.mav == "auto":
+        del flags["mav"]  # the count follows from the world, below
+    scenario = config_from_args(
+        ExploreScenario, args, argv, args.parser, flags, file_defaults={"world": args.world}
+    )
     if args.mav == "auto" and args.config is None:
         from sims.fleet import scenario_world
 
@@ -283,7 +268,7 @@ def _print_table(summary: dict[str, Any]) -> None:
     table.add_column("agent")
     table.add_column("kind")
     table.add_column("distance [m]", justify="right")
-    for agent in sorted(summary["agents"], key=lambda a: _natural(a["id"])):
+    for agent in sorted(summary["agents"], key=lambda a: natural_key(a["id"])):
         table.add_row(agent["id"], agent["kind"], f"{agent['distance_m']:.2f}")
     table.add_section()
     table.add_row("total", "", f"{summary['total_distance_m']:.2f}")
@@ -301,11 +286,6 @@ def _print_table(summary: dict[str, Any]) -> None:
     )
 
 
-def _natural(name: str) -> tuple[tuple[int, str], ...]:
-    """Sort key that orders ugv2 before ugv10."""
-    return tuple((int(p), "") if p.isdigit() else (-1, p) for p in re.split(r"(\d+)", name) if p)
-
-
 def build_parser() -> argparse.ArgumentParser:
     """The full ``tandem-sim`` parser."""
     parser = argparse.ArgumentParser(
@@ -319,7 +299,7 @@ def build_parser() -> argparse.ArgumentParser:
         importlib.import_module(name).register(subparsers)
     experiment = subparsers.add_parser(
         "experiment",
-        help="reproduce a paper's figures: tracking (thesis Fig. 3.4), watchman (Fig. 2.3)",
+        help="reproduce a paper's figures: allocation, gtsplib, tracking, watchman",
         description="Sweeps that reproduce the papers' figures and tables, as CSV and PNG.",
         formatter_class=HelpFormatter,
     )

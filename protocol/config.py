@@ -26,14 +26,22 @@ T = TypeVar("T")
 
 def load_config(cls: type[T], path: str | Path) -> T:
     """Build ``cls`` from the TOML file at ``path``."""
+    return config_from_mapping(cls, read_toml(path), where=str(path))
+
+
+def read_toml(path: str | Path) -> dict[str, Any]:
+    """The tables of the TOML file at ``path``.
+
+    Raises:
+        ConfigError: the file cannot be read or is not TOML.
+    """
     try:
         with Path(path).open("rb") as handle:
-            data = tomllib.load(handle)
+            return tomllib.load(handle)
     except OSError as exc:
         raise ConfigError(f"cannot read config file {path}: {exc}") from exc
     except tomllib.TOMLDecodeError as exc:
         raise ConfigError(f"{path} is not valid TOML: {exc}") from exc
-    return config_from_mapping(cls, data, where=str(path))
 
 
 def config_from_mapping(cls: type[T], data: dict[str, Any], *, where: str) -> T:

@@ -8,6 +8,7 @@ from typing import Any
 import numpy as np
 
 from coordinator.services.exploration import RunResult
+from coordinator.services.team import natural_key
 from experiments.plots import agent_colour, new_figure, save_figure
 from protocol.grid import FREE, OCCUPIED
 from protocol.messages import DETECTED as _DETECTED
@@ -59,8 +60,10 @@ def draw_map(result: RunResult, summary: dict[str, Any], path: Path) -> Path:
         fx = geo.origin_x_m + (result.frontier_cells[:, 0] + 0.5) * geo.resolution_m
         fy = geo.origin_y_m + (result.frontier_cells[:, 1] + 0.5) * geo.resolution_m
         handles.append(ax.scatter(fx, fy, s=2, c="tab:red", label="frontier left"))
-    records = list(result.agents.values())
+    # In the order of the table (ugv2 before ugv10), so the legend names the first robots.
+    records = sorted(result.agents.values(), key=lambda r: natural_key(r.agent_id))
     count = len(records)
+    named = 0
     for index, record in enumerate(records):
         colour = agent_colour(index)
         width = 1.0 + 3.0 * (count - 1 - index) / max(count - 1, 1)
@@ -77,14 +80,13 @@ def draw_map(result: RunResult, summary: dict[str, Any], path: Path) -> Path:
                 label=f"{label} (MAV)" if flying else label,
             )
             ax.plot(*line[-1], marker="s", ms=6, mec="k", color=colour, ls="")
-            if index < _MAX_LEGEND_AGENTS:
+            if named < _MAX_LEGEND_AGENTS:
                 handles.append(drawn)
+                named += 1
         if record.start_xy is not None:
             ax.plot(*record.start_xy, marker="o", ms=7, mec="k", color=colour, ls="")
-    if count > _MAX_LEGEND_AGENTS:
-        handles.append(
-            Patch(facecolor="none", edgecolor="none", label=f"+{count - _MAX_LEGEND_AGENTS} more")
-        )
+    if count > named:
+        handles.append(Patch(facecolor="none", edgecolor="none", label=f"+{count - named} more"))
     (start,) = ax.plot([], [], ls="", marker="o", mec="k", color="w", label="start")
     (end,) = ax.plot([], [], ls="", marker="s", mec="k", color="w", label="end")
     handles += [start, end]

@@ -25,17 +25,21 @@ def test_sigint_ends_explore_with_a_partial_summary(tmp_path: Path) -> None:
     out = tmp_path / "out"
     proc = subprocess.Popen(
         [
-            *(sys.executable, "-m", "cli.sim", "explore", "--world", "nav2_depot", "--ugv", "1"),
-            *("--max-iterations", "100000", "--out", str(out), "--no-progress", *_SLOW),
+            *(sys.executable, "-m", "cli.sim", "-v", "explore", "--world", "nav2_depot"),
+            *("--ugv", "1", "--max-iterations", "100000", "--out", str(out), "--no-progress"),
+            *_SLOW,
         ],
         env=_env(),
         stdout=subprocess.PIPE,
         stderr=subprocess.PIPE,
     )
-    time.sleep(10.0)  # started and iterating even on a loaded machine (the run takes ~20 s)
+    # The coordinator is up (imports can take long on a loaded machine); then let it iterate.
+    seen = _await_line(proc, b"to join", timeout_s=180.0)
+    time.sleep(10.0)
     assert proc.poll() is None, "the run ended before the signal could test anything"
     proc.send_signal(signal.SIGINT)
     _, err = proc.communicate(timeout=60)
+    err = seen + err
     summary = json.loads((out / "summary.json").read_text())
     assert proc.returncode == 130, err.decode()
     assert summary["completed"] is False and summary["stopped"] == "signal"
