@@ -204,9 +204,17 @@ def main(argv: Sequence[str] | None = None) -> int:
             return fail(PROG, f"--start {x_m},{y_m} is not on a free cell of the world")
         with Bus(bus_config_from_args(args), stop=stop) as bus:
             if config.kind == "mav":
-                simulated_mav(bus, config, world, args.start, spec).run(stop)
+                stats = simulated_mav(bus, config, world, args.start, spec).run(stop)
             else:
-                simulated_explorer(bus, config, truth, args.start, spec).run(stop)
+                stats = simulated_explorer(bus, config, truth, args.start, spec).run(stop)
+        logging.getLogger(PROG).info(
+            "%s: %s after %d iterations, %.1f m driven, %d map deltas sent",
+            config.agent_id,
+            f"stopped by {stop.name}" if stop.by_signal else "the coordinator ended the run",
+            stats.iterations,
+            stats.distance_m,
+            stats.deltas_sent,
+        )
     except ConnectInterruptedError:
         pass  # stopped while waiting for the coordinator: the signal's exit code below
     except user_errors as exc:

@@ -13,7 +13,7 @@ import json
 from pathlib import Path
 from typing import Any
 
-from cli.common import fail
+from cli.common import HelpFormatter, fail
 from coordinator.errors import CoordinatorError
 from coordinator.watchman import (
     SOLVERS,
@@ -31,7 +31,11 @@ PROG = "tandem-sim watchman"
 def register(subparsers: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
     """Add the ``watchman`` sub-command."""
     p = subparsers.add_parser(
-        "watchman", help="multi-robot watchman routes (problem file or GTSPLIB .gtsp)"
+        "watchman",
+        help="multi-robot watchman routes (problem file or GTSPLIB .gtsp)",
+        description="Plan inspection tours that see every target; write them as JSON and "
+        "print one result line.",
+        formatter_class=HelpFormatter,
     )
     p.add_argument("file", type=Path, help="problem file (.yaml/.json) or GTSPLIB .gtsp")
     p.add_argument("--robots", type=int, default=1, help="number of robots (problem files)")

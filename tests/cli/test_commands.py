@@ -251,7 +251,8 @@ def test_quick_sets_small_sizes_and_explicit_flags_win() -> None:
 
 
 def test_deployed_coordinator_writes_summary_and_map(tmp_path: Path) -> None:
-    """tandem-coordinator --out DIR writes summary.json and map.png like tandem-sim explore."""
+    """tandem-coordinator --out DIR writes summary.json and map.png like tandem-sim explore,
+    and each tandem-agent ends saying the run ended and what it did."""
     from sims.endpoints import free_loopback_endpoint
 
     world = str(write_two_rooms(tmp_path))
@@ -270,13 +271,16 @@ def test_deployed_coordinator_writes_summary_and_map(tmp_path: Path) -> None:
                 *(f"--start={start}", "-e", endpoint),
             ],
             env=_env(),
+            stderr=subprocess.PIPE,
         )
         for agent_id, start in (("ugv1", "1.0,1.5"), ("ugv2", "1.0,2.2"))
     ]
     try:
         assert coordinator.wait(timeout=120) == 0
         for agent in agents:
-            assert agent.wait(timeout=30) == 0
+            _, err = agent.communicate(timeout=30)
+            assert agent.returncode == 0
+            assert b"the coordinator ended the run after" in err
     finally:
         for proc in [coordinator, *agents]:
             if proc.poll() is None:
@@ -297,6 +301,16 @@ def _commands(
             for sub, child in action.choices.items():
                 found += _commands(child, f"{name} {sub}")
     return found
+
+
+@pytest.mark.parametrize(("name", "parser"), _commands(build_parser(), "tandem-sim"), ids=str)
+def test_every_tandem_sim_command_shows_its_defaults(
+    name: str, parser: argparse.ArgumentParser
+) -> None:
+    """Every tandem-sim command's help shows the flags' defaults."""
+    formatter = parser.formatter_class
+    assert isinstance(formatter, type), name
+    assert issubclass(formatter, argparse.ArgumentDefaultsHelpFormatter), name
 
 
 @pytest.mark.parametrize(("name", "parser"), _commands(build_parser(), "tandem-sim"), ids=str)
