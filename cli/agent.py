@@ -13,9 +13,9 @@ from agents.base import AgentConfig
 from cli.common import (
     USER_ERRORS,
     HelpFormatter,
-    ListWorlds,
     add_bus_arguments,
     add_config_file,
+    add_list_worlds,
     add_vehicle_arguments,
     add_version,
     bus_config_from_args,
@@ -134,7 +134,7 @@ def build_parser() -> argparse.ArgumentParser:
         help="distance between two scans while driving",
     )
     add_config_file(parser, "AgentConfig")
-    parser.add_argument("--list-worlds", action=ListWorlds)
+    add_list_worlds(parser)
     add_version(parser)
     add_bus_arguments(parser, default_mode="client")
     return parser

@@ -37,10 +37,10 @@ __all__ = [
     "CliError",
     "ConfigFile",
     "HelpFormatter",
-    "ListWorlds",
     "StopSignal",
     "add_bus_arguments",
     "add_config_file",
+    "add_list_worlds",
     "add_quick",
     "add_vehicle_arguments",
     "add_version",
@@ -96,7 +96,11 @@ def exit_process(main: Callable[[], int]) -> NoReturn:
     exception not rethrown", exit -6) instead of the command's exit code. So the streams and the
     log are flushed and the process ends with ``os._exit``. Tests call ``main`` directly.
     """
-    code = main()
+    try:
+        code = main()
+    except BrokenPipeError:  # the reader went (``tandem-sim explore --list-worlds | head -1``)
+        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+        code = 128 + signal.SIGPIPE
     logging.shutdown()
     for stream in (sys.stdout, sys.stderr):
         with contextlib.suppress(OSError, ValueError):  # a closed or broken pipe
@@ -166,12 +170,19 @@ def tandem_version() -> str:
         return "unknown"
 
 
-class ListWorlds(argparse.Action):
-    """``--list-worlds``: print the built-in worlds, one a line (the floor maps, then the
-    worlds with desks), and exit."""
+class _OnSight(argparse.Action):
+    """A flag without a value that calls ``act(parser, namespace)`` where it is written."""
 
-    def __init__(self, option_strings: Sequence[str], dest: str, **kwargs: object) -> None:
-        super().__init__(option_strings, dest, nargs=0, help="print the built-in worlds and exit")
+    def __init__(
+        self,
+        option_strings: Sequence[str],
+        dest: str,
+        *,
+        act: Callable[[argparse.ArgumentParser, argparse.Namespace], None],
+        **kwargs: Any,
+    ) -> None:
+        super().__init__(option_strings, dest, nargs=0, **kwargs)
+        self.act = act
 
     def __call__(
         self,
@@ -180,10 +191,22 @@ class ListWorlds(argparse.Action):
         values: object,
         option_string: str | None = None,
     ) -> None:
+        self.act(parser, namespace)
+
+
+def add_list_worlds(parser: argparse.ArgumentParser) -> None:
+    """``--list-worlds``: print the built-in worlds, one a line (the floor maps, then the
+    worlds with desks), and exit."""
+
+    def list_worlds(parser: argparse.ArgumentParser, namespace: argparse.Namespace) -> None:
         from sims.worlds import elevated_world_names, world_names
 
         print("\n".join([*world_names(), *elevated_world_names()]))
         parser.exit(0)
+
+    parser.add_argument(
+        "--list-worlds", action=_OnSight, act=list_worlds, help="print the built-in worlds and exit"
+    )
 
 
 def flags_given(parser: argparse.ArgumentParser, argv: Sequence[str]) -> set[str]:
@@ -335,25 +358,19 @@ def add_quick(parser: argparse.ArgumentParser, quick: dict[str, object]) -> None
     that the command line does not give.
     """
 
-    class Quick(argparse.Action):
-        def __init__(self, option_strings: Sequence[str], dest: str, **kwargs: Any) -> None:
-            super().__init__(option_strings, dest, nargs=0, default=False, **kwargs)
-
-        def __call__(
-            self,
-            parser: argparse.ArgumentParser,
-            namespace: argparse.Namespace,
-            values: object,
-            option_string: str | None = None,
-        ) -> None:
-            setattr(namespace, self.dest, True)
-            for dest, value in quick.items():
-                if getattr(namespace, dest) == parser.get_default(dest):
-                    setattr(namespace, dest, value)
+    def shrink(parser: argparse.ArgumentParser, namespace: argparse.Namespace) -> None:
+        namespace.quick = True
+        for dest, value in quick.items():
+            if getattr(namespace, dest) == parser.get_default(dest):
+                setattr(namespace, dest, value)
 
     sizes = ", ".join(f"{d.replace('_', '-')} {_as_written(v)}" for d, v in quick.items())
     parser.add_argument(
-        "--quick", action=Quick, help=f"a small run in seconds ({sizes}); explicit flags win"
+        "--quick",
+        action=_OnSight,
+        act=shrink,
+        default=False,
+        help=f"a small run in seconds ({sizes}); explicit flags win",
     )
 
 

@@ -26,9 +26,9 @@ from cli.common import (
     USER_ERRORS,
     CliError,
     HelpFormatter,
-    ListWorlds,
     add_bus_arguments,
     add_config_file,
+    add_list_worlds,
     add_version,
     bus_config_from_args,
     check_out_dir,
@@ -136,7 +136,7 @@ def build_parser() -> argparse.ArgumentParser:
         action="store_true",
         help="serve the Foxglove live view on ws://localhost:8765 (docs/recording.md)",
     )
-    parser.add_argument("--list-worlds", action=ListWorlds)
+    add_list_worlds(parser)
     add_version(parser)
     add_bus_arguments(parser, default_mode="router")
     return parser

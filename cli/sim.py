@@ -20,9 +20,9 @@ from cli.common import (
     USER_ERRORS,
     CliError,
     HelpFormatter,
-    ListWorlds,
     StopSignal,
     add_config_file,
+    add_list_worlds,
     add_vehicle_arguments,
     add_version,
     check_out_dir,
@@ -153,7 +153,7 @@ def _register_explore(subparsers: argparse._SubParsersAction[argparse.ArgumentPa
     parser.add_argument(
         "--live", action="store_true", help="serve the Foxglove live view on ws://localhost:8765"
     )
-    parser.add_argument("--list-worlds", action=ListWorlds)
+    add_list_worlds(parser)
     parser.set_defaults(func=_run_explore, parser=parser)
 
 

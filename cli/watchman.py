@@ -11,7 +11,7 @@ from __future__ import annotations
 import argparse
 import json
 from pathlib import Path
-from typing import Any
+from typing import Any, Protocol
 
 from cli.common import HelpFormatter, fail
 from coordinator.errors import CoordinatorError
@@ -53,6 +53,38 @@ def register(subparsers: argparse._SubParsersAction[argparse.ArgumentParser]) ->
     p.set_defaults(func=run)
 
 
+class _Solved(Protocol):
+    """What a GTSP solution and an inspection plan both say about their proof."""
+
+    @property
+    def proven_optimal(self) -> bool: ...
+    @property
+    def gap(self) -> float: ...
+    @property
+    def has_bound(self) -> bool: ...
+    @property
+    def lower_bound(self) -> float: ...
+    @property
+    def solve_time_s(self) -> float: ...
+    @property
+    def rounding_error_bound(self) -> float: ...
+    @property
+    def solver(self) -> str: ...
+
+
+def _proof(result: _Solved) -> dict[str, Any]:
+    """The JSON fields of a result's optimality proof: gap and bound are null without a bound
+    (never 0, which would claim a proof)."""
+    return {
+        "proven_optimal": result.proven_optimal,
+        "gap": result.gap if result.has_bound else None,
+        "solve_time_s": result.solve_time_s,
+        "lower_bound": result.lower_bound if result.has_bound else None,
+        "rounding_error_bound": result.rounding_error_bound,
+        "solver": result.solver,
+    }
+
+
 def _solve(args: argparse.Namespace) -> dict[str, Any]:
     if args.file.suffix.lower() == ".gtsp":
         lib = read_gtsplib(args.file)
@@ -64,12 +96,7 @@ def _solve(args: argparse.Namespace) -> dict[str, Any]:
             "tours": [[v + 1 for v in sol.routes[0]]],
             "total_length": sol.cost,
             "seen_targets": sets,
-            "proven_optimal": sol.proven_optimal,
-            "gap": sol.gap if sol.has_bound else None,
-            "solve_time_s": sol.solve_time_s,
-            "lower_bound": sol.lower_bound if sol.has_bound else None,
-            "rounding_error_bound": sol.rounding_error_bound,
-            "solver": sol.solver,
+            **_proof(sol),
             "instance": lib.name,
         }
     problem = load_problem(args.file)
@@ -79,12 +106,7 @@ def _solve(args: argparse.Namespace) -> dict[str, Any]:
         "tours": [list(t) for t in plan.tours],
         "total_length": plan.total_length,
         "seen_targets": list(plan.seen_targets),
-        "proven_optimal": plan.proven_optimal,
-        "gap": plan.gap if plan.has_bound else None,
-        "solve_time_s": plan.solve_time_s,
-        "lower_bound": plan.lower_bound if plan.has_bound else None,
-        "rounding_error_bound": plan.rounding_error_bound,
-        "solver": plan.solver,
+        **_proof(plan),
         "depots": args.depots,
         "paths": [[list(p) for p in path] for path in plan.paths],
     }

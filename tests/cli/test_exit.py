@@ -37,3 +37,29 @@ def test_every_console_script_ends_through_run() -> None:
         assert function == "run", f"{name} -> {target}"
         source = (REPO / (module.replace(".", "/") + ".py")).read_text()
         assert "exit_process(main)" in source, module
+
+
+def test_a_reader_that_goes_away_ends_the_command_quietly() -> None:
+    """Output into a pipe whose reader closed it ends with 141 (SIGPIPE) and no traceback."""
+    code = (
+        "import sys\n"
+        "from cli.common import exit_process\n"
+        "def main() -> int:\n"
+        "    sys.stdin.read()\n"  # the reader below has closed its end by now
+        "    for _ in range(1000):\n"
+        "        print('x' * 1000)\n"
+        "    return 0\n"
+        "exit_process(main)\n"
+    )
+    proc = subprocess.Popen(
+        [sys.executable, "-c", code],
+        stdin=subprocess.PIPE,
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+    )
+    assert proc.stdout is not None and proc.stdin is not None and proc.stderr is not None
+    proc.stdout.close()
+    proc.stdin.close()
+    err = proc.stderr.read()
+    assert proc.wait(timeout=60) == 141
+    assert b"Traceback" not in err
