@@ -18,6 +18,7 @@ from cli.common import (
     add_list_worlds,
     add_vehicle_arguments,
     add_version,
+    attach_negative_values,
     bus_config_from_args,
     config_from_args,
     configure_logging,
@@ -45,9 +46,7 @@ process given the same --world, --furnish and --seed runs in the same world.
 
 examples:
   tandem-agent --id ugv1 --world room_with_corner --start=-1.5,2.0 -e tcp/127.0.0.1:7447
-  tandem-agent --id mav1 --kind mav --world office_desks --start=-1.5,2.0 --robot-radius-m 0.15
-
-A start with a negative X is one word: --start=-1.5,2.0."""
+  tandem-agent --id mav1 --kind mav --world office_desks --start=-1.5,2.0 --robot-radius-m 0.15"""
 DEFAULT_CONNECT = "tcp/127.0.0.1:7447"
 DEFAULT_WORLD = "room_with_corner"
 #: An agent's link lease: a hung or cut-off vehicle is dropped after this (DESIGN.md "Presence").
@@ -165,7 +164,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     )
 
     user_errors: tuple[type[Exception], ...] = (*USER_ERRORS, SimError)
-    words = list(sys.argv[1:] if argv is None else argv)
+    words = attach_negative_values(sys.argv[1:] if argv is None else argv, ("--start",))
     args = build_parser().parse_args(words)
     configure_logging(default=logging.INFO)
     if not args.connect and args.mode == "client":

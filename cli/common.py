@@ -44,6 +44,7 @@ __all__ = [
     "add_quick",
     "add_vehicle_arguments",
     "add_version",
+    "attach_negative_values",
     "bus_config_from_args",
     "check_out_dir",
     "config_from_args",
@@ -422,6 +423,25 @@ def check_out_dir(path: Path) -> None:
         probe.unlink()
     except OSError as exc:
         raise CliError(f"cannot write results under --out {path}: {exc.strerror}") from exc
+
+
+def attach_negative_values(argv: Sequence[str], flags: Sequence[str]) -> list[str]:
+    """``--start -5,0`` as ``--start=-5,0``: argparse takes ``-5,0`` for an option (it only
+    knows plain negative numbers), so a coordinate flag's value that starts with a minus is
+    attached to its flag before parsing."""
+    words = list(argv)
+    out: list[str] = []
+    i = 0
+    while i < len(words):
+        word = words[i]
+        value = words[i + 1] if i + 1 < len(words) else ""
+        if word in flags and len(value) > 1 and value[0] == "-" and value[1] in "0123456789.":
+            out.append(f"{word}={value}")
+            i += 2
+            continue
+        out.append(word)
+        i += 1
+    return out
 
 
 def parse_xy(text: str) -> tuple[float, float]:

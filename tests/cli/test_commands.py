@@ -233,6 +233,12 @@ def test_process_fleet_with_negative_starts_runs(tmp_path: Path) -> None:
     assert result.iterations == 3 and sorted(result.agents) == ["ugv1", "ugv2"]
 
 
+def test_agent_takes_a_negative_start_as_its_own_word(capsys: pytest.CaptureFixture[str]) -> None:
+    """tandem-agent --start -500,0 (two words, as a user types it) reads the start, not a flag."""
+    assert agent_cli.main(["--id", "ugv1", "--world", "corridor", "--start", "-500,0"]) == 2
+    assert "--start -500.0,0.0 is not on a free cell" in capsys.readouterr().err
+
+
 def test_agent_start_off_the_floor_is_a_user_error(capsys: pytest.CaptureFixture[str]) -> None:
     """tandem-agent --start on a wall exits 2 with tandem-agent: error: and no traceback."""
     assert agent_cli.main(["--id", "ugv1", "--world", "corridor", "--start=-500,0"]) == 2
