@@ -6,30 +6,30 @@ import argparse
 import dataclasses
 import logging
 import sys
-import time
-import tomllib
 from collections.abc import Sequence
 from typing import NoReturn
 
 from agents.base import AgentConfig
 from cli.common import (
     USER_ERRORS,
-    ConfigFile,
     HelpFormatter,
-    ListWorlds,
     add_bus_arguments,
+    add_config_file,
+    add_list_worlds,
+    add_vehicle_arguments,
     add_version,
+    attach_negative_values,
     bus_config_from_args,
+    config_from_args,
     configure_logging,
     exit_process,
     fail,
-    overrides,
+    new_epoch,
     parse_xy,
     stop_on_signals,
 )
 from gridmap.fingerprint import map_fingerprint
 from protocol.bus import Bus
-from protocol.config import ConfigError, config_from_mapping
 from protocol.errors import ConnectInterruptedError
 
 PROG = "tandem-agent"
@@ -46,9 +46,7 @@ process given the same --world, --furnish and --seed runs in the same world.
 
 examples:
   tandem-agent --id ugv1 --world room_with_corner --start=-1.5,2.0 -e tcp/127.0.0.1:7447
-  tandem-agent --id mav1 --kind mav --world office_desks --start=-1.5,2.0 --robot-radius-m 0.15
-
-A start with a negative X is one word: --start=-1.5,2.0."""
+  tandem-agent --id mav1 --kind mav --world office_desks --start=-1.5,2.0 --robot-radius-m 0.15"""
 DEFAULT_CONNECT = "tcp/127.0.0.1:7447"
 DEFAULT_WORLD = "room_with_corner"
 #: An agent's link lease: a hung or cut-off vehicle is dropped after this (DESIGN.md "Presence").
@@ -108,14 +106,13 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument(
         "--start", type=parse_xy, required=True, help="start X,Y in metres (map frame)"
     )
-    parser.add_argument(
-        "--speed-mps", type=float, default=sim.speed_mps, help="vehicle speed in m/s"
-    )
-    parser.add_argument(
-        "--robot-radius-m",
-        type=float,
-        default=sim.robot_radius_m,
-        help="vehicle radius: paths keep this far from walls",
+    add_vehicle_arguments(
+        parser,
+        vehicle="the vehicle's",
+        robot_radius_m=sim.robot_radius_m,
+        speed_mps=sim.speed_mps,
+        laser_range_m=sim.laser_range_m,
+        horizon_m=_DEFAULTS.horizon_m,
     )
     parser.add_argument(
         "--altitude-m",
@@ -124,19 +121,10 @@ def build_parser() -> argparse.ArgumentParser:
         help="a MAV's flying height above the floor (above every desk of the world)",
     )
     parser.add_argument(
-        "--laser-range-m", type=float, default=sim.laser_range_m, help="a UGV's laser range in m"
-    )
-    parser.add_argument(
         "--laser-resolution-deg",
         type=float,
         default=sim.laser_resolution_deg,
         help="angle between a UGV's laser rays in degrees",
-    )
-    parser.add_argument(
-        "--horizon-m",
-        type=float,
-        default=_DEFAULTS.horizon_m,
-        help="distance driven per iteration before replanning",
     )
     parser.add_argument(
         "--sense-step-m",
@@ -144,12 +132,8 @@ def build_parser() -> argparse.ArgumentParser:
         default=_DEFAULTS.sense_step_m,
         help="distance between two scans while driving",
     )
-    parser.add_argument(
-        "--config",
-        action=ConfigFile,
-        help="an AgentConfig TOML file; flags given on the command line override it",
-    )
-    parser.add_argument("--list-worlds", action=ListWorlds)
+    add_config_file(parser, "AgentConfig")
+    add_list_worlds(parser)
     add_version(parser)
     add_bus_arguments(parser, default_mode="client")
     return parser
@@ -157,21 +141,15 @@ def build_parser() -> argparse.ArgumentParser:
 
 def _config(args: argparse.Namespace, argv: Sequence[str]) -> AgentConfig:
     """The agent's config: the --config file (if any), then every flag given explicitly."""
-    changes = overrides(args, argv, build_parser(), _CONFIG_FLAGS)
-    # A process identity, not simulation logic: a restarted agent is a new epoch.
-    changes["epoch"] = time.time_ns() // 1000
-    if args.config is None:
-        return AgentConfig(**changes)
-    try:
-        with args.config.open("rb") as handle:
-            data = tomllib.load(handle)
-    except OSError as exc:
-        raise ConfigError(f"cannot read config file {args.config}: {exc}") from exc
-    except tomllib.TOMLDecodeError as exc:
-        raise ConfigError(f"{args.config} is not valid TOML: {exc}") from exc
-    data.setdefault("agent_id", args.id)
-    base = config_from_mapping(AgentConfig, data, where=str(args.config))
-    return dataclasses.replace(base, **changes)
+    return config_from_args(
+        AgentConfig,
+        args,
+        argv,
+        build_parser(),
+        _CONFIG_FLAGS,
+        file_defaults={"agent_id": args.id},
+        epoch=new_epoch(),
+    )
 
 
 def main(argv: Sequence[str] | None = None) -> int:
@@ -186,7 +164,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     )
 
     user_errors: tuple[type[Exception], ...] = (*USER_ERRORS, SimError)
-    words = list(sys.argv[1:] if argv is None else argv)
+    words = attach_negative_values(sys.argv[1:] if argv is None else argv, ("--start",))
     args = build_parser().parse_args(words)
     configure_logging(default=logging.INFO)
     if not args.connect and args.mode == "client":
@@ -225,9 +203,17 @@ def main(argv: Sequence[str] | None = None) -> int:
             return fail(PROG, f"--start {x_m},{y_m} is not on a free cell of the world")
         with Bus(bus_config_from_args(args), stop=stop) as bus:
             if config.kind == "mav":
-                simulated_mav(bus, config, world, args.start, spec).run(stop)
+                stats = simulated_mav(bus, config, world, args.start, spec).run(stop)
             else:
-                simulated_explorer(bus, config, truth, args.start, spec).run(stop)
+                stats = simulated_explorer(bus, config, truth, args.start, spec).run(stop)
+        logging.getLogger(PROG).info(
+            "%s: %s after %d iterations, %.1f m driven, %d map deltas sent",
+            config.agent_id,
+            f"stopped by {stop.name}" if stop.by_signal else "the coordinator ended the run",
+            stats.iterations,
+            stats.distance_m,
+            stats.deltas_sent,
+        )
     except ConnectInterruptedError:
         pass  # stopped while waiting for the coordinator: the signal's exit code below
     except user_errors as exc:

@@ -9,17 +9,19 @@ from __future__ import annotations
 
 import argparse
 import contextlib
+import dataclasses
 import logging
 import math
 import os
 import signal
 import sys
 import threading
+import time
 import warnings
 from collections.abc import Callable, Mapping, Sequence
 from pathlib import Path
 from types import FrameType
-from typing import Any, NoReturn
+from typing import TYPE_CHECKING, Any, NoReturn, TypeVar
 
 from agents.errors import AgentError
 from coordinator.errors import CoordinatorError
@@ -27,6 +29,7 @@ from gridmap.errors import GridMapError
 from gridmap.map_server import load_map
 from gridmap.occupancy import OccupancyMap
 from protocol.bus_config import MODES, BusConfig, Mode
+from protocol.config import config_from_mapping, read_toml
 from protocol.errors import ProtocolError
 
 __all__ = [
@@ -34,13 +37,17 @@ __all__ = [
     "CliError",
     "ConfigFile",
     "HelpFormatter",
-    "ListWorlds",
     "StopSignal",
     "add_bus_arguments",
+    "add_config_file",
+    "add_list_worlds",
     "add_quick",
+    "add_vehicle_arguments",
     "add_version",
+    "attach_negative_values",
     "bus_config_from_args",
     "check_out_dir",
+    "config_from_args",
     "configure_logging",
     "exit_process",
     "fail",
@@ -48,6 +55,7 @@ __all__ = [
     "is_map_path",
     "is_world_file",
     "load_occupancy",
+    "new_epoch",
     "overrides",
     "parse_xy",
     "stop_on_signals",
@@ -89,7 +97,11 @@ def exit_process(main: Callable[[], int]) -> NoReturn:
     exception not rethrown", exit -6) instead of the command's exit code. So the streams and the
     log are flushed and the process ends with ``os._exit``. Tests call ``main`` directly.
     """
-    code = main()
+    try:
+        code = main()
+    except BrokenPipeError:  # the reader went (``tandem-sim explore --list-worlds | head -1``)
+        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+        code = 128 + signal.SIGPIPE
     logging.shutdown()
     for stream in (sys.stdout, sys.stderr):
         with contextlib.suppress(OSError, ValueError):  # a closed or broken pipe
@@ -159,12 +171,19 @@ def tandem_version() -> str:
         return "unknown"
 
 
-class ListWorlds(argparse.Action):
-    """``--list-worlds``: print the built-in worlds, one a line (the floor maps, then the
-    worlds with desks), and exit."""
+class _OnSight(argparse.Action):
+    """A flag without a value that calls ``act(parser, namespace)`` where it is written."""
 
-    def __init__(self, option_strings: Sequence[str], dest: str, **kwargs: object) -> None:
-        super().__init__(option_strings, dest, nargs=0, help="print the built-in worlds and exit")
+    def __init__(
+        self,
+        option_strings: Sequence[str],
+        dest: str,
+        *,
+        act: Callable[[argparse.ArgumentParser, argparse.Namespace], None],
+        **kwargs: Any,
+    ) -> None:
+        super().__init__(option_strings, dest, nargs=0, **kwargs)
+        self.act = act
 
     def __call__(
         self,
@@ -173,10 +192,22 @@ class ListWorlds(argparse.Action):
         values: object,
         option_string: str | None = None,
     ) -> None:
+        self.act(parser, namespace)
+
+
+def add_list_worlds(parser: argparse.ArgumentParser) -> None:
+    """``--list-worlds``: print the built-in worlds, one a line (the floor maps, then the
+    worlds with desks), and exit."""
+
+    def list_worlds(parser: argparse.ArgumentParser, namespace: argparse.Namespace) -> None:
         from sims.worlds import elevated_world_names, world_names
 
         print("\n".join([*world_names(), *elevated_world_names()]))
         parser.exit(0)
+
+    parser.add_argument(
+        "--list-worlds", action=_OnSight, act=list_worlds, help="print the built-in worlds and exit"
+    )
 
 
 def flags_given(parser: argparse.ArgumentParser, argv: Sequence[str]) -> set[str]:
@@ -209,6 +240,83 @@ def overrides(
         for dest, field in flags.items()
         if args.config is None or dest in given
     }
+
+
+if TYPE_CHECKING:
+    from _typeshed import DataclassInstance
+
+C = TypeVar("C", bound="DataclassInstance")
+
+
+def config_from_args(
+    cls: type[C],
+    args: argparse.Namespace,
+    argv: Sequence[str],
+    parser: argparse.ArgumentParser,
+    flags: Mapping[str, str],
+    *,
+    file_defaults: Mapping[str, Any] | None = None,
+    **fixed: Any,
+) -> C:
+    """A command's ``...Config``: the ``--config`` file (if any), then the flags given.
+
+    Without ``--config`` every flag of ``flags`` (destination -> field) sets its field; with
+    it, only the flags written in ``argv`` override the file. ``file_defaults`` are fields a
+    file may leave out (an agent's id comes from ``--id``); ``fixed`` always wins.
+
+    Raises:
+        ConfigError: the file cannot be read, is not TOML, or holds unknown keys or bad values.
+    """
+    data = dict(file_defaults or {})
+    if args.config is not None:
+        data.update(read_toml(args.config))
+    base = config_from_mapping(cls, data, where=str(args.config or "the command line"))
+    return dataclasses.replace(base, **overrides(args, argv, parser, flags), **fixed)
+
+
+def new_epoch() -> int:
+    """A process identity, not simulation logic: a restarted process is a new epoch (µs)."""
+    return time.time_ns() // 1000
+
+
+def add_config_file(parser: argparse.ArgumentParser, config_class: str) -> None:
+    """``--config FILE.toml``: the command's ``config_class`` settings, flags on top."""
+    parser.add_argument(
+        "--config",
+        action=ConfigFile,
+        help=f"a {config_class} TOML file; flags given on the command line override it",
+    )
+
+
+def add_vehicle_arguments(
+    parser: argparse.ArgumentParser,
+    *,
+    vehicle: str,
+    robot_radius_m: float,
+    speed_mps: float,
+    laser_range_m: float,
+    horizon_m: float,
+) -> None:
+    """The flags that mean one thing, with one default, wherever a vehicle is described
+    (``tandem-agent`` for its one vehicle, ``tandem-sim explore`` for every UGV)."""
+    parser.add_argument(
+        "--robot-radius-m",
+        type=float,
+        default=robot_radius_m,
+        help=f"{vehicle} radius: paths keep this far from walls",
+    )
+    parser.add_argument(
+        "--speed-mps", type=float, default=speed_mps, help=f"{vehicle} speed in m/s"
+    )
+    parser.add_argument(
+        "--laser-range-m", type=float, default=laser_range_m, help="a UGV's laser range in m"
+    )
+    parser.add_argument(
+        "--horizon-m",
+        type=float,
+        default=horizon_m,
+        help="distance driven per iteration before replanning",
+    )
 
 
 class ConfigFile(argparse.Action):
@@ -251,26 +359,27 @@ def add_quick(parser: argparse.ArgumentParser, quick: dict[str, object]) -> None
     that the command line does not give.
     """
 
-    class Quick(argparse.Action):
-        def __init__(self, option_strings: Sequence[str], dest: str, **kwargs: Any) -> None:
-            super().__init__(option_strings, dest, nargs=0, default=False, **kwargs)
+    def shrink(parser: argparse.ArgumentParser, namespace: argparse.Namespace) -> None:
+        namespace.quick = True
+        for dest, value in quick.items():
+            if getattr(namespace, dest) == parser.get_default(dest):
+                setattr(namespace, dest, value)
 
-        def __call__(
-            self,
-            parser: argparse.ArgumentParser,
-            namespace: argparse.Namespace,
-            values: object,
-            option_string: str | None = None,
-        ) -> None:
-            setattr(namespace, self.dest, True)
-            for dest, value in quick.items():
-                if getattr(namespace, dest) == parser.get_default(dest):
-                    setattr(namespace, dest, value)
-
-    sizes = ", ".join(f"{d.replace('_', '-')} {v}" for d, v in quick.items())
+    sizes = ", ".join(f"{d.replace('_', '-')} {_as_written(v)}" for d, v in quick.items())
     parser.add_argument(
-        "--quick", action=Quick, help=f"a small run in seconds ({sizes}); explicit flags win"
+        "--quick",
+        action=_OnSight,
+        act=shrink,
+        default=False,
+        help=f"a small run in seconds ({sizes}); explicit flags win",
     )
+
+
+def _as_written(value: object) -> str:
+    """A value as it is written on the command line: a tuple as ``4,8``."""
+    if isinstance(value, tuple):
+        return ",".join(str(v) for v in value)
+    return str(value)
 
 
 def is_map_path(name_or_yaml: str) -> bool:
@@ -314,6 +423,25 @@ def check_out_dir(path: Path) -> None:
         probe.unlink()
     except OSError as exc:
         raise CliError(f"cannot write results under --out {path}: {exc.strerror}") from exc
+
+
+def attach_negative_values(argv: Sequence[str], flags: Sequence[str]) -> list[str]:
+    """``--start -5,0`` as ``--start=-5,0``: argparse takes ``-5,0`` for an option (it only
+    knows plain negative numbers), so a coordinate flag's value that starts with a minus is
+    attached to its flag before parsing."""
+    words = list(argv)
+    out: list[str] = []
+    i = 0
+    while i < len(words):
+        word = words[i]
+        value = words[i + 1] if i + 1 < len(words) else ""
+        if word in flags and len(value) > 1 and value[0] == "-" and value[1] in "0123456789.":
+            out.append(f"{word}={value}")
+            i += 2
+            continue
+        out.append(word)
+        i += 1
+    return out
 
 
 def parse_xy(text: str) -> tuple[float, float]:

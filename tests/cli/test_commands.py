@@ -237,6 +237,12 @@ def test_process_fleet_with_negative_starts_runs(tmp_path: Path) -> None:
     assert result.iterations == 3 and sorted(result.agents) == ["ugv1", "ugv2"]
 
 
+def test_agent_takes_a_negative_start_as_its_own_word(capsys: pytest.CaptureFixture[str]) -> None:
+    """tandem-agent --start -500,0 (two words, as a user types it) reads the start, not a flag."""
+    assert agent_cli.main(["--id", "ugv1", "--world", "corridor", "--start", "-500,0"]) == 2
+    assert "--start -500.0,0.0 is not on a free cell" in capsys.readouterr().err
+
+
 def test_agent_start_off_the_floor_is_a_user_error(capsys: pytest.CaptureFixture[str]) -> None:
     """tandem-agent --start on a wall exits 2 with tandem-agent: error: and no traceback."""
     assert agent_cli.main(["--id", "ugv1", "--world", "corridor", "--start=-500,0"]) == 2
@@ -255,7 +261,8 @@ def test_quick_sets_small_sizes_and_explicit_flags_win() -> None:
 
 
 def test_deployed_coordinator_writes_summary_and_map(tmp_path: Path) -> None:
-    """tandem-coordinator --out DIR writes summary.json and map.png like tandem-sim explore."""
+    """tandem-coordinator --out DIR writes summary.json and map.png like tandem-sim explore,
+    and each tandem-agent ends saying the run ended and what it did."""
     from sims.endpoints import free_loopback_endpoint
 
     world = str(write_two_rooms(tmp_path))
@@ -274,13 +281,16 @@ def test_deployed_coordinator_writes_summary_and_map(tmp_path: Path) -> None:
                 *(f"--start={start}", "-e", endpoint),
             ],
             env=_env(),
+            stderr=subprocess.PIPE,
         )
         for agent_id, start in (("ugv1", "1.0,1.5"), ("ugv2", "1.0,2.2"))
     ]
     try:
         assert coordinator.wait(timeout=120) == 0
         for agent in agents:
-            assert agent.wait(timeout=30) == 0
+            _, err = agent.communicate(timeout=30)
+            assert agent.returncode == 0
+            assert b"the coordinator ended the run after" in err
     finally:
         for proc in [coordinator, *agents]:
             if proc.poll() is None:
@@ -301,6 +311,16 @@ def _commands(
             for sub, child in action.choices.items():
                 found += _commands(child, f"{name} {sub}")
     return found
+
+
+@pytest.mark.parametrize(("name", "parser"), _commands(build_parser(), "tandem-sim"), ids=str)
+def test_every_tandem_sim_command_shows_its_defaults(
+    name: str, parser: argparse.ArgumentParser
+) -> None:
+    """Every tandem-sim command's help shows the flags' defaults."""
+    formatter = parser.formatter_class
+    assert isinstance(formatter, type), name
+    assert issubclass(formatter, argparse.ArgumentDefaultsHelpFormatter), name
 
 
 @pytest.mark.parametrize(("name", "parser"), _commands(build_parser(), "tandem-sim"), ids=str)
