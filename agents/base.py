@@ -34,6 +34,7 @@ from collections import Counter
 from dataclasses import dataclass, field
 from pathlib import Path
 
+from agents.authority import PlanningAuthority
 from agents.backend import VehicleBackend
 from agents.errors import AgentConfigError, AgentRefusedError, CoordinatorLostError
 from gridmap.errors import GridMapError
@@ -119,6 +120,8 @@ class AgentStats:
     distance_m: float = 0.0
     deltas_sent: int = 0
     rejected: Counter[str] = field(default_factory=Counter)
+    #: The team the coordinator's last membership put this agent in (-1: none).
+    team: int = -1
 
 
 class VehicleAgent:
@@ -139,6 +142,8 @@ class VehicleAgent:
             bus, name=config.agent_id, rejects=(ProtocolError, GridMapError), clock=clock
         )
         self.stats = AgentStats(rejected=self.loop.rejected)
+        #: The planner this agent takes orders from, and its team (:mod:`agents.authority`).
+        self.authority = PlanningAuthority(config.agent_id)
         #: Set once work arrived.
         self.engaged = False
         self.done = False
@@ -167,6 +172,7 @@ class VehicleAgent:
         fleet = self.config.fleet
         self._wire()
         self.loop.subscribe(self._k_coord_status, self._take_coord_status)
+        self.loop.subscribe(keys.coord_key(fleet, keys.TEAMS_TOPIC), self._take_membership)
         self.loop.watch(
             keys.alive_pattern(fleet, "coordinator"),
             on_join=self._coordinator_joined,
@@ -204,6 +210,10 @@ class VehicleAgent:
             raise UnknownMessageError(f"a {type(message).__name__} on {key}")
         elif message.state == "done":
             self.done = True
+
+    def _take_membership(self, key: str, payload: bytes) -> None:
+        self.authority.take_membership_payload(key, payload)
+        self.stats.team = self.authority.team_id
 
     def _take_refusal(self, refusal: Refusal) -> None:
         if refusal.agent_id != self.config.agent_id:
@@ -279,6 +289,9 @@ class VehicleAgent:
             last_iteration=self._last_iteration(),
             world_id=self.config.world_id,
             zid=self.bus.zid,
+            planner_epoch=self.authority.epoch,
+            planner_issuer=self.authority.issuer,
+            team=self.authority.team_id,
         )
         self.bus.put(self._k_status, codec.encode(status), "control")
 

@@ -120,6 +120,7 @@ class ExplorerAgent(VehicleAgent):
         if assignment.agent_id != self.config.agent_id:
             raise ProtocolError(f"assignment for {assignment.agent_id} on my key")
         self._check_assignment(assignment)
+        self.authority.admit(assignment)  # a stale planner's order is rejected (issue 11)
         pending = self._pending
         if assignment.iteration == self._last_executed or (
             pending is not None and pending.iteration == assignment.iteration

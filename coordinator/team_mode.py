@@ -37,8 +37,9 @@ from coordinator.team_problem import MavStatus, robot_cell
 from coordinator.teams import TeamAssignment, TeamFormationConfig, form_teams
 from gridmap.coarse_planner import CoarsePlanner
 from protocol.grid import OCCUPIED, GridGeometry
+from protocol.keys import COORD_ID
 
-__all__ = ["MemberMaps", "TeamModePlanner", "combine_plans", "team_leader"]
+__all__ = ["MemberMaps", "TeamModePlanner", "combine_plans", "team_issuers", "team_leader"]
 
 Grid = npt.NDArray[np.int8]
 
@@ -65,6 +66,18 @@ def team_leader(members: Sequence[str], kinds: Mapping[str, str]) -> str:
     """
     ugvs = [m for m in members if kinds.get(m, "ugv") != "mav"]
     return min(ugvs or members, key=_natural)
+
+
+def team_issuers(teams: TeamAssignment, kinds: Mapping[str, str]) -> dict[int, str]:
+    """Team id -> the planner that issues its members' orders (``Assignment.issuer``).
+
+    One team of the whole fleet is planned by the central planner on the fused map
+    (:data:`~protocol.keys.COORD_ID`); of several teams each is planned by the planner its
+    leader hosts (:func:`team_leader`), as if the centre were out of reach (issue 11).
+    """
+    if len(teams.team_ids) <= 1:
+        return dict.fromkeys(teams.team_ids, COORD_ID)
+    return {t: team_leader(teams.members[t], kinds) for t in teams.team_ids}
 
 
 class TeamModePlanner:

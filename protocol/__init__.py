@@ -2,13 +2,16 @@
 
 from protocol.codec import SCHEMA_VERSION, decode, encode
 from protocol.errors import (
+    AuthorityError,
     BusError,
+    ConflictingIssuerError,
     DecodeError,
     FieldError,
     KeyExprError,
     OversizedError,
     ProtocolError,
     SchemaVersionError,
+    StaleEpochError,
     UnknownMessageError,
 )
 from protocol.grid import FREE, OCCUPIED, UNKNOWN, GridGeometry
@@ -23,6 +26,7 @@ from protocol.messages import (
     Pose,
     Report,
     Route,
+    TeamMembership,
 )
 from protocol.port import BusPort, Envelope, Inbox
 
@@ -33,8 +37,10 @@ __all__ = [
     "UNKNOWN",
     "AgentStatus",
     "Assignment",
+    "AuthorityError",
     "BusError",
     "BusPort",
+    "ConflictingIssuerError",
     "CoordStatus",
     "DecodeError",
     "Envelope",
@@ -53,6 +59,8 @@ __all__ = [
     "Report",
     "Route",
     "SchemaVersionError",
+    "StaleEpochError",
+    "TeamMembership",
     "UnknownMessageError",
     "decode",
     "encode",

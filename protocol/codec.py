@@ -29,7 +29,9 @@ from protocol.grid import GridGeometry
 from protocol.messages import MESSAGE_TYPES, Message
 
 #: 2: AgentStatus gained world_id, zid, last_iteration; CoordStatus epoch; Refusal.
-SCHEMA_VERSION: Final = 2
+#: 3: Assignment gained issuer and epoch (the planning authority); AgentStatus
+#: planner_epoch, planner_issuer and team; TeamMembership.
+SCHEMA_VERSION: Final = 3
 #: Largest payload the decoder looks at.
 MAX_PAYLOAD_BYTES: Final = 128 * 1024 * 1024
 

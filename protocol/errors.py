@@ -32,6 +32,22 @@ class OversizedError(ProtocolError):
     """A message is larger than the limit its stream allows."""
 
 
+class AuthorityError(ProtocolError):
+    """An assignment from a planner that no longer has authority over its agent.
+
+    An agent takes orders from the highest (planner epoch, issuer) it has accepted; see
+    :mod:`agents.authority`. The two subclasses say which rule the order broke.
+    """
+
+
+class StaleEpochError(AuthorityError):
+    """An assignment of an older planner epoch than one already accepted (a stale leader)."""
+
+
+class ConflictingIssuerError(AuthorityError):
+    """An assignment of the accepted planner epoch, but from another issuer."""
+
+
 class KeyExprError(ProtocolError):
     """A key expression does not follow tandem's key layout, or an id is not one chunk."""
 

@@ -8,6 +8,7 @@ Layout, one chunk per id so single-chunk wildcards (``*``) select a set of agent
     tandem/<fleet>/agent/<id>/map/resync        queryable: an agent's full own map
     tandem/<fleet>/coord/<topic>                coordinator topics (map, status, ...)
     tandem/<fleet>/coord/status                 run state and refusals; a queryable too
+    tandem/<fleet>/coord/teams                  team membership (TeamMembership)
     tandem/<fleet>/alive/<role>/<id>/<zid>      liveliness tokens
 """
 
@@ -31,8 +32,11 @@ STREAMS: Final = (
     "inspection-report",
 )
 ROLES: Final = ("agent", "coordinator", "router")
-#: The id a coordinator uses for its liveliness token and its map broadcasts.
+#: The id a coordinator uses for its liveliness token and its map broadcasts, and the
+#: issuer of the assignments the central planner makes.
 COORD_ID: Final = "coord"
+#: The coordinator topic that team membership is published on.
+TEAMS_TOPIC: Final = "teams"
 Stream = Literal["pose", "map", "status", "assign", "report", "track", "route", "inspection-report"]
 Role = Literal["agent", "coordinator", "router"]
 

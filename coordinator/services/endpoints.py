@@ -14,6 +14,7 @@ import logging
 from collections.abc import Callable
 
 from coordinator.services.admission import Admission
+from coordinator.services.authority import TeamsBroadcast
 from coordinator.services.broadcast import MapBroadcast
 from coordinator.services.orders import IterationOrders
 from protocol import codec, keys
@@ -40,6 +41,8 @@ class Endpoints:
         iteration: the iteration running now.
         answer_status: the run state, encoded, for a query on the status key.
         finishing: whether the run is over (agents leaving then is no news).
+        teams: the planner epochs and the team membership (told the admitted agents'
+            statuses; its publisher is declared with the others).
     """
 
     def __init__(
@@ -54,6 +57,7 @@ class Endpoints:
         iteration: Callable[[], int],
         answer_status: Callable[[PendingQuery], bytes | None],
         finishing: Callable[[], bool],
+        teams: TeamsBroadcast | None = None,
     ) -> None:
         self.bus = bus
         self.loop = loop
@@ -64,6 +68,7 @@ class Endpoints:
         self.iteration = iteration
         self.answer_status = answer_status
         self.finishing = finishing
+        self.teams = teams
 
     def declare(self) -> None:
         """Subscribe, watch, serve and declare the publishers and the coordinator's token."""
@@ -81,6 +86,8 @@ class Endpoints:
         self.bus.publisher(self.broadcast.map_key, "map")
         self.bus.publisher(self.broadcast.elevated_key, "map")
         self.bus.publisher(status_key, "control")
+        if self.teams is not None:
+            self.teams.declare()
         self.bus.declare_token(keys.alive_key(fleet, "coordinator", keys.COORD_ID, self.bus.zid))
 
     def dropped(self, agent_id: str) -> None:
@@ -101,11 +108,16 @@ class Endpoints:
         self.admission.take_delta(delta)
 
     def take_status(self, key: str, payload: bytes) -> None:
-        """A status: the handshake; a ready agent whose report is missing gets its order again."""
+        """A status: the handshake; the authority the admitted process takes orders from; a
+        ready agent whose report is missing gets its order again."""
         status = codec.decode(payload, AgentStatus)
         _sender(key, status.agent_id)
         record = self.admission.take_status(status)
-        if record is None or not record.ready:
+        if record is None:
+            return  # refused, or not admitted (yet)
+        if self.teams is not None:
+            self.teams.epochs.take_status(status)  # number orders above its authority
+        if not record.ready:
             return
         self.orders.resend(status)
 

@@ -34,6 +34,7 @@ from coordinator.allocation import Allocator
 from coordinator.errors import CoordinatorError
 from coordinator.iteration_plan import IterationPlan, RobotState
 from coordinator.services.admission import Admission, AgentRecord
+from coordinator.services.authority import PlanningEpochs, TeamsBroadcast
 from coordinator.services.broadcast import MapBroadcast
 from coordinator.services.config import CoordinatorConfig
 from coordinator.services.endpoints import Endpoints
@@ -146,6 +147,8 @@ class ExplorationCoordinator:
             clock=clock,
         )
         self.orders = IterationOrders(bus=bus, fleet=config.fleet, clock=clock)
+        #: Planner epochs and the team membership on the bus (issue 11).
+        self.teams = TeamsBroadcast(bus=bus, fleet=config.fleet, epochs=PlanningEpochs())
         self.endpoints = Endpoints(
             bus=bus,
             loop=self.loop,
@@ -156,6 +159,7 @@ class ExplorationCoordinator:
             iteration=lambda: self._iteration,
             answer_status=self._answer_status,
             finishing=lambda: self._finishing,
+            teams=self.teams,
         )
         self.rejected = self.loop.rejected
         self._iteration = 0
@@ -256,12 +260,17 @@ class ExplorationCoordinator:
         orders = self.team.orders(
             plan, states, self.geometry, cell_of, ugv_horizon_m=self.config.team.ugv_horizon_m
         )
+        teams = self.planner.assignment if isinstance(self.planner, TeamModePlanner) else None
+        kinds = {r.agent_id: r.kind for r in states}
+        issuer_of, epoch = self.teams.authorise(self._iteration, teams, kinds)
         self.orders.send(
             self._iteration,
             [r.agent_id for r in robots],
             orders,
             expires_s=self.config.report_timeout_s,
             map_seq=self.broadcast.floor.seq,
+            issuer_of=issuer_of,
+            epoch=epoch,
         )
         self.team.advance(plan)
 

@@ -3,9 +3,10 @@
 The coordinator sends each live agent an :class:`~protocol.messages.Assignment` and waits
 for its report. An order whose report does not come while its agent says "ready" is sent
 again (a put made before the agent's subscriber is known is lost, e.g. right after a
-reconnect). A frontier goal reached or found unreachable is blacklisted per layer: if it is
-still a frontier next time, going there again cannot resolve it (explore_lite blacklists it
-too).
+reconnect); a copy keeps the issuer and planner epoch it was first sent with, so an agent
+that took orders of a newer authority since rejects it. A frontier goal reached or found
+unreachable is blacklisted per layer: if it is still a frontier next time, going there again
+cannot resolve it (explore_lite blacklists it too).
 """
 
 from __future__ import annotations
@@ -68,8 +69,12 @@ class IterationOrders:
         *,
         expires_s: float,
         map_seq: int,
+        issuer_of: Mapping[str, str],
+        epoch: int,
     ) -> None:
-        """Send each agent its order for ``iteration``, planned on the map at ``map_seq``."""
+        """Send each agent its order for ``iteration``, planned on the map at ``map_seq``,
+        from its planner ``issuer_of[agent]`` in planner epoch ``epoch``
+        (:mod:`~coordinator.services.authority`)."""
         self.sent = {}
         for agent_id in agent_ids:
             order = orders[agent_id]
@@ -83,6 +88,8 @@ class IterationOrders:
                 iteration=iteration,
                 agent_id=agent_id,
                 has_goal=order.has_goal,
+                issuer=issuer_of[agent_id],
+                epoch=epoch,
                 goal_x_m=order.goal_xy[0],
                 goal_y_m=order.goal_xy[1],
                 expires_s=expires_s,

@@ -31,6 +31,7 @@ from protocol.messages.fleet import (
 )
 from protocol.messages.inspection import InspectionReport, Route
 from protocol.messages.mapping import DETECTED, LAYERS, MAX_DELTA_CELLS, Layer, MapDelta
+from protocol.messages.teams import MAX_TEAM_AGENTS, TeamMembership
 from protocol.messages.tracking import MAX_TRACK_BYTES, MAX_TRACK_RECORDS, TrackRound
 from protocol.messages_tracking import TrackRecord
 
@@ -41,6 +42,7 @@ __all__ = [
     "LAYERS",
     "MAX_DELTA_CELLS",
     "MAX_PATH_POINTS",
+    "MAX_TEAM_AGENTS",
     "MAX_TRACK_BYTES",
     "MAX_TRACK_RECORDS",
     "MESSAGE_TYPES",
@@ -63,6 +65,7 @@ __all__ = [
     "Report",
     "Route",
     "RunState",
+    "TeamMembership",
     "TrackRound",
     "is_world_id",
 ]
@@ -79,6 +82,7 @@ Message = (
     | TrackRound
     | TrackRecord
     | Refusal
+    | TeamMembership
 )
 MESSAGE_TYPES: Final[tuple[type[Message], ...]] = (
     Pose,
@@ -92,4 +96,5 @@ MESSAGE_TYPES: Final[tuple[type[Message], ...]] = (
     TrackRound,
     TrackRecord,
     Refusal,
+    TeamMembership,
 )

@@ -33,11 +33,20 @@ class Assignment:
     ``max_distance_m`` is how far to drive along it this iteration (0: the agent's own
     horizon): the coordinator sends an active MAV its whole flight, and a MAV following its
     UGV the UGV's horizon plus the way to it.
+
+    ``issuer`` and ``epoch`` name the planning authority that made the order: the planner's
+    id (:data:`protocol.keys.COORD_ID` for the central coordinator, a team leader's agent id
+    for the planner that leader hosts) and its planner epoch, which is raised whenever the
+    authority over an agent changes (docs/teams.md, "Planning authority"). An agent takes
+    orders only from the highest (epoch, issuer) it has accepted, so a stale leader's order
+    that arrives after the hand-back is rejected (:mod:`agents.authority`).
     """
 
     iteration: int
     agent_id: str
     has_goal: bool
+    issuer: str
+    epoch: int
     goal_x_m: float = 0.0
     goal_y_m: float = 0.0
     goal_z_m: float = 0.0
@@ -54,8 +63,11 @@ class Assignment:
 
     def __post_init__(self) -> None:
         check_id(self.agent_id)
+        check_id(self.issuer, "issuer")
         if self.iteration < 0:
             raise FieldError(f"iteration must be >= 0, got {self.iteration}")
+        if self.epoch < 0:
+            raise FieldError(f"epoch (the planner epoch) must be >= 0, got {self.epoch}")
         for name in ("goal_x_m", "goal_y_m", "goal_z_m"):
             finite(name, getattr(self, name))
         non_negative("expires_s", self.expires_s)
@@ -83,6 +95,8 @@ _ASSIGNMENT_SCALARS: Final = (
     "iteration",
     "agent_id",
     "has_goal",
+    "issuer",
+    "epoch",
     "goal_x_m",
     "goal_y_m",
     "goal_z_m",

@@ -67,6 +67,11 @@ class AgentStatus:
     liveliness token; '' = unknown), so a coordinator can refuse an agent on another world
     or a second live process with the same id. ``last_iteration`` is the last iteration the
     agent executed (-1: none), which a restarted coordinator continues after.
+
+    ``planner_epoch`` and ``planner_issuer`` are the planning authority whose orders the
+    agent takes now (the highest (epoch, issuer) it accepted; -1 and '': none yet): a
+    restarted coordinator, or one taking back a team, numbers its orders above them.
+    ``team`` is the team the coordinator's last membership put the agent in (-1: none).
     """
 
     agent_id: str
@@ -81,6 +86,9 @@ class AgentStatus:
     last_iteration: int = -1
     world_id: str = ""
     zid: str = ""
+    planner_epoch: int = -1
+    planner_issuer: str = ""
+    team: int = -1
 
     def __post_init__(self) -> None:
         check_id(self.agent_id)
@@ -99,6 +107,18 @@ class AgentStatus:
         _check_world_id(self.world_id)
         if self.zid:
             check_id(self.zid, "zid")
+        if self.planner_epoch < -1 or self.team < -1:
+            raise FieldError(
+                f"planner_epoch and team must be >= -1 (-1: none), got {self.planner_epoch}, "
+                f"{self.team}"
+            )
+        if (self.planner_epoch >= 0) != bool(self.planner_issuer):
+            raise FieldError(
+                "planner_issuer names the authority of planner_epoch: both set or neither "
+                f"(-1 and ''), got {self.planner_epoch}, {self.planner_issuer!r}"
+            )
+        if self.planner_issuer:
+            check_id(self.planner_issuer, "planner_issuer")
 
 
 @dataclass(frozen=True, slots=True, kw_only=True)

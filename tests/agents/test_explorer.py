@@ -108,7 +108,7 @@ def test_bad_assignment_is_counted_and_not_taken() -> None:
     """An assignment for another agent, or a wrong type on the assign key, is rejected."""
     port = FakePort()
     agent = _wired(port)
-    other = Assignment(iteration=0, agent_id="u2", has_goal=False)
+    other = Assignment(iteration=0, agent_id="u2", has_goal=False, issuer="coord", epoch=0)
     for payload in (codec.encode(other), codec.encode(_coord_delta(snapshot=True))):
         port.deliver("tandem/f/agent/u1/assign", payload)
     agent.loop.drain()
@@ -120,7 +120,11 @@ def test_far_goal_is_reported_unreachable() -> None:
     """A finite goal far off the grid (valid on the wire) is reported unreachable."""
     port = FakePort()
     agent = _agent(port)
-    agent._execute(Assignment(iteration=0, agent_id="u1", has_goal=True, goal_x_m=1e308))
+    agent._execute(
+        Assignment(
+            iteration=0, agent_id="u1", has_goal=True, issuer="coord", epoch=0, goal_x_m=1e308
+        )
+    )
     reports = port.sent("/report", Report)
     assert [r.outcome for r in reports] == ["unreachable"]
     assert reports[0].distance_m == 0.0
@@ -204,7 +208,9 @@ def test_an_assignment_waits_for_the_map_it_was_planned_on() -> None:
     """An order planned on a broadcast the agent lacks is held until the replica has it."""
     port = FakePort()
     agent = _wired(port)
-    order = Assignment(iteration=0, agent_id="u1", has_goal=False, map_seq=1)
+    order = Assignment(
+        iteration=0, agent_id="u1", has_goal=False, issuer="coord", epoch=0, map_seq=1
+    )
     port.deliver("tandem/f/agent/u1/assign", codec.encode(order))
     port.deliver(COORD_MAP, codec.encode(_coord_delta(snapshot=True, seq=0)))
     agent.loop.drain()
@@ -243,6 +249,7 @@ def test_run_announces_ready_until_done_and_says_done() -> None:
         "tandem/f/agent/u1/assign",
         COORD_MAP,
         "tandem/f/coord/status",
+        "tandem/f/coord/teams",
     }
     assert stats.deltas_sent == 1 and not stats.rejected
 
@@ -274,7 +281,7 @@ def test_the_status_carries_the_handshake() -> None:
     """The status names the world, the session and the last iteration executed."""
     port = FakePort(zid="zz")
     agent = _agent_with(port, world_id="00ff")
-    agent._execute(Assignment(iteration=6, agent_id="u1", has_goal=False))
+    agent._execute(Assignment(iteration=6, agent_id="u1", has_goal=False, issuer="coord", epoch=0))
     agent.publish_status("ready")
     status = port.sent("/status", AgentStatus)[-1]
     assert (status.world_id, status.zid, status.last_iteration) == ("00ff", "zz", 6)
@@ -305,7 +312,9 @@ def test_a_lost_coordinator_is_logged_once_the_order_dropped_and_left_after_the_
 
     def on_token(key: str) -> None:
         port.join(COORD_TOKEN)
-        order = Assignment(iteration=0, agent_id="u1", has_goal=False, map_seq=5)  # map not in
+        order = Assignment(
+            iteration=0, agent_id="u1", has_goal=False, issuer="coord", epoch=0, map_seq=5
+        )  # map not in
         port.deliver("tandem/f/agent/u1/assign", codec.encode(order))
 
     def on_put(key: str, payload: bytes) -> None:
@@ -341,7 +350,9 @@ def test_a_copy_of_an_order_is_executed_once() -> None:
     """An order sent again (the coordinator missed its report) is not driven twice."""
     port = FakePort()
     agent = _wired(port)
-    order = codec.encode(Assignment(iteration=2, agent_id="u1", has_goal=False))
+    order = codec.encode(
+        Assignment(iteration=2, agent_id="u1", has_goal=False, issuer="coord", epoch=0)
+    )
     port.deliver("tandem/f/agent/u1/assign", order)
     agent.loop.drain()
     agent._tick()
@@ -363,7 +374,7 @@ def test_the_agent_announces_ready_again_after_its_work() -> None:
             return
         statuses.append(codec.decode(payload, AgentStatus))
         if len(statuses) == 1:
-            order = Assignment(iteration=0, agent_id="u1", has_goal=False)
+            order = Assignment(iteration=0, agent_id="u1", has_goal=False, issuer="coord", epoch=0)
             port.deliver("tandem/f/agent/u1/assign", codec.encode(order))
         elif statuses[-1].last_iteration == 0:
             port.deliver(COORD_STATUS, done)
@@ -393,6 +404,8 @@ def _path_order(map_seq: int, path: list[tuple[float, float]]) -> Assignment:
         iteration=0,
         agent_id="u1",
         has_goal=True,
+        issuer="coord",
+        epoch=0,
         goal_x_m=path[-1][0],
         goal_y_m=path[-1][1],
         map_seq=map_seq,

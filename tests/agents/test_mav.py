@@ -139,6 +139,8 @@ def _order(
         iteration=0,
         agent_id="m1",
         has_goal=True,
+        issuer="coord",
+        epoch=0,
         goal_x_m=path[-1][0],
         goal_y_m=path[-1][1],
         map_seq=map_seq,
@@ -265,7 +267,7 @@ def test_an_unknown_role_is_rejected() -> None:
     port.deliver("tandem/f/agent/m1/assign", codec.encode(_order(ROW2, role="explore")))
     agent.loop.drain()
     assert agent._pending is None and agent.stats.rejected == {"ProtocolError": 1}
-    hold = Assignment(iteration=1, agent_id="m1", has_goal=False)
+    hold = Assignment(iteration=1, agent_id="m1", has_goal=False, issuer="coord", epoch=0)
     port.deliver("tandem/f/agent/m1/assign", codec.encode(hold))
     agent.loop.drain()
     assert agent._pending is not None
@@ -281,7 +283,7 @@ def test_modes_follow_the_roles() -> None:
         pose = agent.vehicle.pose()
         agent._execute(_order(ROW2, role=role), [(pose.x_m, pose.y_m), *ROW2])
         modes.append(agent.mode)
-    agent._execute(Assignment(iteration=0, agent_id="m1", has_goal=False))
+    agent._execute(Assignment(iteration=0, agent_id="m1", has_goal=False, issuer="coord", epoch=0))
     modes.append(agent.mode)
     assert modes == ["passive", "active", "passive", "active", "passive", "passive"]
 

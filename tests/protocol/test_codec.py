@@ -38,6 +38,8 @@ from protocol.messages import (
 GEO = GridGeometry(width=20, height=10, resolution_m=0.1, origin_x_m=-1.0, origin_y_m=2.0)
 finite = st.floats(allow_nan=False, allow_infinity=False, min_value=-1e6, max_value=1e6)
 ids = st.from_regex(r"[A-Za-z0-9_\-]{1,12}", fullmatch=True)
+#: The planning authority of the assignments these tests build.
+ORDER_BY: dict[str, object] = {"issuer": "coord", "epoch": 0}
 
 
 def _delta(idx: list[int], values: list[int], **kw: object) -> MapDelta:
@@ -77,11 +79,21 @@ def test_other_messages_round_trip() -> None:
     status survive encoding."""
     messages: list[Message] = [
         AgentStatus(agent_id="a", kind="mav", state="ready", epoch=1, stamp_s=0.5, x_m=1, y_m=2),
-        Assignment(iteration=4, agent_id="a", has_goal=True, goal_x_m=1.5, map_seq=3),
         Assignment(
             iteration=4,
             agent_id="a",
             has_goal=True,
+            issuer="coord",
+            epoch=0,
+            goal_x_m=1.5,
+            map_seq=3,
+        ),
+        Assignment(
+            iteration=4,
+            agent_id="a",
+            has_goal=True,
+            issuer="coord",
+            epoch=0,
             goal_x_m=1.5,
             path_xy=np.array([[0.0, 0.0], [1.5, 0.0]], dtype=np.float32),
         ),
@@ -301,13 +313,18 @@ def test_oversized_payload() -> None:
 def test_assignment_with_a_bad_path(fields: dict[str, object], match: str) -> None:
     """A planned path must be finite float32 points, two or more, and only with a goal."""
     with pytest.raises(FieldError, match=match):
-        Assignment(iteration=0, agent_id="a", **{"has_goal": True, **fields})  # type: ignore[arg-type]
+        Assignment(iteration=0, agent_id="a", **{"has_goal": True, **ORDER_BY, **fields})  # type: ignore[arg-type]
 
 
 def test_assignment_path_from_the_wire_is_checked() -> None:
     """A path of NaN bytes on the wire is refused at decoding, with the field named."""
     good = Assignment(
-        iteration=0, agent_id="a", has_goal=True, path_xy=np.zeros((2, 2), dtype=np.float32)
+        iteration=0,
+        agent_id="a",
+        has_goal=True,
+        issuer="coord",
+        epoch=0,
+        path_xy=np.zeros((2, 2), dtype=np.float32),
     )
     payload = codec.encode(good).replace(
         np.zeros(4, dtype="<f4").tobytes(), np.full(4, np.nan, dtype="<f4").tobytes()

@@ -38,7 +38,15 @@ def short_run(fleet: str = "f") -> list[tuple[str, bytes]]:
         for step in range(3):
             pose = Pose(agent_id=agent, stamp_s=float(step), x_m=0.1 * step, y_m=float(n))
             out.append((f"{base}/pose", codec.encode(pose)))
-        goal = Assignment(iteration=0, agent_id=agent, has_goal=True, goal_x_m=1.0, goal_y_m=0.5)
+        goal = Assignment(
+            iteration=0,
+            agent_id=agent,
+            has_goal=True,
+            issuer="coord",
+            epoch=0,
+            goal_x_m=1.0,
+            goal_y_m=0.5,
+        )
         out.append((f"{base}/assign", codec.encode(goal)))
         report = Report(
             iteration=0,

@@ -313,7 +313,7 @@ def test_an_order_whose_report_is_missing_is_sent_again_to_a_ready_agent() -> No
     port.join("tandem/f/alive/agent/u1/za")
     port.deliver("tandem/f/agent/u1/status", _status(3, "za"))
     coord.loop.drain()
-    order = Assignment(iteration=0, agent_id="u1", has_goal=False)
+    order = Assignment(iteration=0, agent_id="u1", has_goal=False, issuer="coord", epoch=0)
     coord._orders = {"u1": (order, 0.0)}
     now[0] = RESEND_AFTER_S / 2
     port.deliver("tandem/f/agent/u1/status", _status(3, "za"))
