@@ -68,6 +68,7 @@ def _order(
     iteration: int,
     issuer: str,
     epoch: int,
+    *,
     path: list[tuple[float, float]] | None = None,
     role: str = "explore",
 ) -> Assignment:
@@ -127,8 +128,8 @@ def test_a_stale_leaders_order_after_hand_back_is_rejected_and_counted() -> None
     agent, vehicle = _explorer(port)
     _send(port, agent, _order("u1", 3, "u2", 1))  # the leader's order while it led
     agent._tick()
-    _send(port, agent, _order("u1", 4, "coord", 2, CENTRE_PATH))  # hand-back to the centre
-    _send(port, agent, _order("u1", 5, "u2", 1, LEADER_PATH))  # the leader's, late
+    _send(port, agent, _order("u1", 4, "coord", 2, path=CENTRE_PATH))  # hand-back to the centre
+    _send(port, agent, _order("u1", 5, "u2", 1, path=LEADER_PATH))  # the leader's, late
     assert agent.stats.rejected == {"StaleEpochError": 1}
     pending = agent._pending
     assert pending is not None and (pending.iteration, pending.issuer) == (4, "coord")
@@ -143,8 +144,8 @@ def test_another_issuer_in_the_accepted_epoch_is_rejected() -> None:
     pending order of the accepted planner stays."""
     port = FakePort()
     agent, _ = _explorer(port)
-    _send(port, agent, _order("u1", 4, "coord", 2, CENTRE_PATH))
-    _send(port, agent, _order("u1", 5, "u2", 2, LEADER_PATH))
+    _send(port, agent, _order("u1", 4, "coord", 2, path=CENTRE_PATH))
+    _send(port, agent, _order("u1", 5, "u2", 2, path=LEADER_PATH))
     assert agent.stats.rejected == {"ConflictingIssuerError": 1}
     assert agent._pending is not None and agent._pending.iteration == 4
 
@@ -155,7 +156,7 @@ def test_a_newer_epoch_takes_over_from_the_old_planner() -> None:
     agent, _ = _explorer(port)
     _send(port, agent, _order("u1", 4, "coord", 2))
     agent._tick()
-    _send(port, agent, _order("u1", 5, "u2", 3, LEADER_PATH))
+    _send(port, agent, _order("u1", 5, "u2", 3, path=LEADER_PATH))
     assert not agent.stats.rejected
     assert agent._pending is not None and agent._pending.issuer == "u2"
 
@@ -181,7 +182,7 @@ def test_a_membership_handing_back_retires_the_leader_before_the_first_new_order
     agent._tick()
     port.deliver(TEAMS, codec.encode(_membership(4, 2, "coord")))
     agent.loop.drain()
-    _send(port, agent, _order("u1", 4, "u2", 1, LEADER_PATH))
+    _send(port, agent, _order("u1", 4, "u2", 1, path=LEADER_PATH))
     assert agent.stats.rejected == {"StaleEpochError": 1} and agent._pending is None
 
 
@@ -202,7 +203,7 @@ def test_a_stale_order_leaves_the_mav_in_its_mode() -> None:
     port.deliver("tandem/f/agent/m1/assign", codec.encode(_order("m1", 4, "coord", 2)))
     mav.loop.drain()
     mav._tick()
-    late = _order("m1", 5, "u2", 1, LEADER_PATH, role="active")
+    late = _order("m1", 5, "u2", 1, path=LEADER_PATH, role="active")
     port.deliver("tandem/f/agent/m1/assign", codec.encode(late))
     mav.loop.drain()
     assert mav.stats.rejected == {"StaleEpochError": 1}
