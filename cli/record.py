@@ -8,7 +8,6 @@ from __future__ import annotations
 
 import argparse
 import logging
-import socket
 import sys
 import threading
 from collections.abc import Callable, Sequence
@@ -28,10 +27,16 @@ from cli.common import (
 )
 from coordinator.services.exploration import IterationInfo
 from coordinator.services.summary import FloorCoverage
-from protocol.bus_config import BusConfig
+from protocol.bus import Bus
 from protocol.errors import ConnectInterruptedError
-from recording import ANY_FLEET, DEFAULT_LIVE_PORT, Recorder, RecordingError, run_recorder
-from sims.endpoints import free_loopback_endpoint
+from recording import (
+    ANY_FLEET,
+    DEFAULT_LIVE_PORT,
+    BusRecorder,
+    Recorder,
+    RecordingError,
+    run_recorder,
+)
 from sims.explore import ExploreRun, Progress, scenario_truth
 from sims.fleet import run_in_process
 from sims.scenario import ExploreScenario
@@ -163,35 +168,27 @@ def explore_recorded(
 ) -> ExploreRun:
     """``sims.explore.explore`` in one process, with the fleet's bus recorded and/or live.
 
-    The recorder is a client session of the fleet's router (sims.fleet.run_in_process), on a
-    thread; an agent's first deltas published before it connected are fetched by a resync
-    query (recording.recorder.BusRecorder).
+    The recorder subscribes on the fleet's router session itself (``run_in_process``'s
+    ``watch``), before the coordinator and the vehicles start: it sees every message from
+    the first, with no session or connection of its own.
 
     Raises:
-        CliError: the recording cannot start (the file exists, the port is taken).
+        CliError: the recording cannot start (the file exists, the port is taken) or
+            failed on the way.
         SimError: as ``explore``.
     """
     truth, surface = scenario_truth(scenario)
-    endpoint = free_loopback_endpoint()
     recorder = open_recorder(
         record,
         live=live,
         live_port=live_port,
         metadata={"fleet": scenario.fleet, "world": scenario.world, "command": "tandem-sim"},
     )
-    done = threading.Event()
-    failures: list[BaseException] = []
+    feeds: list[BusRecorder] = []
 
-    def record_main() -> None:
-        config = BusConfig(mode="client", connect=(endpoint,), shared_memory=False)
-        if not _wait_for_listener(endpoint, done):
-            return  # the run ended before its router listened
-        try:
-            run_recorder(config, recorder, done, fleet=scenario.fleet)
-        except ConnectInterruptedError:
-            pass  # the run ended before the recorder reached its router
-        except BaseException as exc:  # reported below, never lost in a thread
-            failures.append(exc)
+    def watch(bus: Bus) -> BusRecorder:
+        feeds.append(BusRecorder(bus, recorder, fleet=scenario.fleet))
+        return feeds[-1]
 
     on_iteration: Callable[[IterationInfo], None] | None = None
     if progress is not None:
@@ -202,33 +199,12 @@ def explore_recorded(
             if info.cells is not None:
                 report(meter.of(info.cells), info.iteration + 1)
 
-    thread = threading.Thread(target=record_main, name="recorder-session", daemon=True)
     with recorder:
-        thread.start()
-        try:
-            result = run_in_process(scenario, progress=on_iteration, endpoint=endpoint, stop=stop)
-        finally:
-            done.set()
-            thread.join(timeout=15)
-    if failures:
-        raise CliError(f"the recording failed: {failures[0]}") from failures[0]
+        result = run_in_process(scenario, progress=on_iteration, stop=stop, watch=watch)
+    failure = next((f.failure for f in feeds if f.failure is not None), None)
+    if failure is not None:
+        raise CliError(f"the recording failed: {failure}") from failure
     return ExploreRun(scenario=scenario, result=result, truth=truth, surface=surface)
-
-
-def _wait_for_listener(endpoint: str, done: threading.Event, poll_s: float = 0.005) -> bool:
-    """Wait until a TCP endpoint (``tcp/HOST:PORT``) accepts connections, or ``done``.
-
-    The recorder's client session opens once the fleet's router listens, so it neither
-    warns that it is waiting nor sleeps out a Zenoh connect attempt.
-    """
-    host, _, port = endpoint.removeprefix("tcp/").rpartition(":")
-    while not done.is_set():
-        try:
-            with socket.create_connection((host, int(port)), timeout=0.5):
-                return True
-        except OSError:
-            done.wait(poll_s)
-    return False
 
 
 def run() -> NoReturn:

@@ -197,6 +197,9 @@ class BusRecorder:
         self._resyncs: queue.SimpleQueue[tuple[str, str] | None] = queue.SimpleQueue()
         self._thread = threading.Thread(target=self._drain, name="recorder", daemon=True)
         self._querier = threading.Thread(target=self._query, name="recorder-resync", daemon=True)
+        #: The first error that recording a message raised (the recording is then not
+        #: complete); later messages are still recorded.
+        self.failure: BaseException | None = None
         recorder.view.on_gap = self._ask_snapshot
 
     def __enter__(self) -> BusRecorder:
@@ -243,10 +246,15 @@ class BusRecorder:
                 self._handle(envelope)
 
     def _handle(self, envelope: Envelope) -> None:
-        if envelope.kind == "sample":
-            self.recorder.take(envelope.key, envelope.payload)
-        elif envelope.kind in ("alive", "gone"):
-            self.recorder.presence(envelope.kind, envelope.key)
+        try:
+            if envelope.kind == "sample":
+                self.recorder.take(envelope.key, envelope.payload)
+            elif envelope.kind in ("alive", "gone"):
+                self.recorder.presence(envelope.kind, envelope.key)
+        except Exception as exc:  # kept for the owner (a dead drain thread would hide it)
+            if self.failure is None:
+                log.error("recording: %s could not be recorded: %r", envelope.key, exc)
+                self.failure = exc
 
     def _ask_snapshot(self, fleet: str, agent_id: str) -> None:
         self._resyncs.put((fleet, agent_id))

@@ -15,6 +15,7 @@ block them) and MAVs fly above the desks.
 
 from __future__ import annotations
 
+import contextlib
 import logging
 import subprocess
 import tempfile
@@ -93,6 +94,7 @@ def run_in_process(
     endpoint: str | None = None,
     stop: threading.Event | None = None,
     vehicles: dict[str, ExplorerAgent] | None = None,
+    watch: Callable[[Bus], contextlib.AbstractContextManager[object]] | None = None,
 ) -> RunResult:
     """Run the scenario with a router and N client sessions in this process.
 
@@ -108,6 +110,9 @@ def run_in_process(
             iteration; the result then holds everything mapped so far.
         vehicles: if given, filled with every vehicle's agent object (agent id -> agent),
             e.g. to compare what each one sensed with the merged map.
+        watch: entered with the router's own session (not the comm model's view of it)
+            before the coordinator and any vehicle start, left after the last vehicle
+            stopped: a bus recorder there sees every message of the run, from the first.
     """
     world = scenario_world(scenario)
     truth = world.ugv_occupancy()
@@ -147,7 +152,10 @@ def run_in_process(
             errors.append(exc)
             stop.set()
 
-    with Bus(BusConfig(mode="router", listen=(endpoint,), shared_memory=False)) as session:
+    with (
+        Bus(BusConfig(mode="router", listen=(endpoint,), shared_memory=False)) as session,
+        watch(session) if watch is not None else contextlib.nullcontext(),
+    ):
         coordinator = ExplorationCoordinator(
             comm.wrap(session, keys.COORD_ID),
             _coordinator_config(scenario),

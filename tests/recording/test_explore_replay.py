@@ -53,6 +53,19 @@ def test_every_agent_published_its_deltas_in_the_file(recorded: tuple[ExploreRun
     np.testing.assert_array_equal(final_maps(recording)["floor"][1], run.result.cells)
 
 
+def test_the_in_process_recorder_sees_every_delta_from_the_first(
+    recorded: tuple[ExploreRun, Path],
+) -> None:
+    """Recording on the router session misses no start: seqs run 0, 1, ... and no resync."""
+    _, path = recorded
+    seqs: dict[str, list[int]] = {}
+    for m in read_recording(path).messages:
+        assert not m.key.endswith("/resync")
+        if m.key.endswith("/map"):
+            seqs.setdefault(m.key, []).append(codec.decode(m.payload, MapDelta).seq)
+    assert seqs and all(s == list(range(len(s))) for s in seqs.values())
+
+
 def test_replaying_the_agents_deltas_rebuilds_the_merged_map_exactly(
     recorded: tuple[ExploreRun, Path], endpoint: str
 ) -> None:
