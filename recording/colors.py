@@ -8,6 +8,7 @@ values), which is distinguishable for the common colour-vision deficiencies.
 
 from __future__ import annotations
 
+import functools
 import re
 import zlib
 from typing import Final
@@ -33,6 +34,7 @@ PALETTE: Final[tuple[tuple[float, float, float], ...]] = tuple(
 _NUMBERED: Final = re.compile(r"[A-Za-z_\-]*?(\d+)")
 
 
+@functools.lru_cache(maxsize=1024)  # drawn with every pose: the ids of one fleet, few
 def agent_color(agent_id: str) -> tuple[float, float, float]:
     """The vehicle's RGB colour: ``ugv1`` takes the first palette entry, ``ugv2`` the second...
 

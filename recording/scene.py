@@ -63,9 +63,11 @@ GRID_FIELDS: Final = (
     PackedElementField(name="occupancy", offset=0, type=PackedElementFieldNumericType.Int8),
     PackedElementField(name="shade", offset=1, type=PackedElementFieldNumericType.Uint8),
 )
-_SHADE_LUT: Final = np.zeros(256, dtype=np.uint8)
+#: Each cell byte (an int8 value seen as uint8) to its two packed bytes, value then shade,
+#: as one little-endian uint16: a grid packs in one table lookup.
+_PACKED_LUT: Final = np.arange(256, dtype="<u2")
 for _value, _shade in SHADE.items():
-    _SHADE_LUT[_value & 0xFF] = _shade
+    _PACKED_LUT[_value & 0xFF] |= _shade << 8
 #: Marker size of a vehicle (metres) and height of its label above it.
 AGENT_SIZE_M: Final = 0.35
 LABEL_Z_M: Final = 0.6
@@ -94,9 +96,7 @@ def _pose(x_m: float, y_m: float, z_m: float = 0.0, yaw_rad: float = 0.0) -> Pos
 def grid_message(cells: npt.NDArray[np.int8], geometry: GridGeometry, t_ns: int) -> Grid:
     """An occupancy grid (height, width) of ROS values as a foxglove Grid (2 bytes a cell)."""
     flat = np.ascontiguousarray(cells, dtype=np.int8).reshape(-1)
-    packed = np.empty((flat.size, 2), dtype=np.uint8)
-    packed[:, 0] = flat.view(np.uint8)
-    packed[:, 1] = _SHADE_LUT[packed[:, 0]]
+    packed = _PACKED_LUT[flat.view(np.uint8)]
     res = geometry.resolution_m
     return Grid(
         timestamp=stamp(t_ns),
@@ -134,10 +134,12 @@ def frontier_entity(
     res = geometry.resolution_m
     x = geometry.origin_x_m + (cells_iy_ix[:, 1] + 0.5) * res
     y = geometry.origin_y_m + (cells_iy_ix[:, 0] + 0.5) * res
-    points: list[Point3] = []
-    for xi, yi in zip(x.tolist(), y.tolist(), strict=True):
-        points.append(Point3(x=xi - res / 2, y=yi, z=0.02))
-        points.append(Point3(x=xi + res / 2, y=yi, z=0.02))
+    half = res / 2
+    points = [
+        Point3(x=xi + dx, y=yi, z=0.02)
+        for xi, yi in zip(x.tolist(), y.tolist(), strict=True)
+        for dx in (-half, half)
+    ]
     line = LinePrimitive(
         type=LinePrimitiveLineType.LineList,
         thickness=res,

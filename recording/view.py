@@ -129,6 +129,8 @@ class FleetView:
 
     def take(self, key: str, payload: bytes, t_ns: int) -> None:
         """Derive what one raw message shows; a bad one is counted, never raised."""
+        if self._draws_nothing(key):
+            return
         try:
             message: Message = codec.decode(payload)
             self._take(key, message, t_ns)
@@ -154,6 +156,18 @@ class FleetView:
         return None if replica is None else replica.cells
 
     # -- per message ----------------------------------------------------------------------
+
+    def _draws_nothing(self, key: str) -> bool:
+        """Whether the message on ``key`` cannot change a derived channel, unread.
+
+        A vehicle's status only places its marker until a pose or report has (about half
+        of an exploration's messages are statuses), so a located vehicle's statuses are not
+        decoded: they are in the file as raw messages, but not checked by the view.
+        """
+        if not key.endswith("/status"):
+            return False
+        parts = key.split("/")
+        return len(parts) == 5 and parts[2] == "agent" and parts[3] in self._where
 
     def _take(self, key: str, message: Message, t_ns: int) -> None:
         if isinstance(message, MapDelta):

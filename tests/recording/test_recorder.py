@@ -90,6 +90,22 @@ def test_a_bad_payload_is_recorded_and_counted_not_raised(tmp_path: Path) -> Non
     assert only.payload == b"\xc1 not msgpack"
 
 
+def test_a_located_vehicles_statuses_are_recorded_but_not_decoded(tmp_path: Path) -> None:
+    """Statuses only place an unseen vehicle: after its pose they are kept raw, unread."""
+    bad = b"\xc1 not msgpack"
+    messages = [
+        ("tandem/f/agent/ugv1/status", bad),
+        ("tandem/f/agent/ugv1/pose", short_run()[1][1]),
+        ("tandem/f/agent/ugv1/status", bad),
+    ]
+    with Recorder(tmp_path / "run.mcap") as recorder:
+        for t, (key, payload) in enumerate(messages):
+            recorder.take(key, payload, t)
+        assert recorder.view.rejected == Counter({"DecodeError": 1})
+    kept = [(m.key, m.payload) for m in read_recording(tmp_path / "run.mcap").messages]
+    assert kept == messages
+
+
 def test_an_existing_file_is_refused(tmp_path: Path) -> None:
     """A recorder never overwrites a file unless told to."""
     (tmp_path / "run.mcap").write_bytes(b"keep me")
