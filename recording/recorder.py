@@ -4,10 +4,12 @@ A :class:`Recorder` is the sink side: it owns a :class:`foxglove.Context` with a
 writer and/or a Foxglove WebSocket server on it, one raw channel per bus key (topic = the
 key, encoding ``msgpack``, log time = receive time) and a :class:`~recording.view.FleetView`
 for the derived channels. A :class:`BusRecorder` feeds it from a Zenoh session: a
-subscription to ``tandem/<fleet>/**`` and a liveliness watch push into an
-:class:`~protocol.port.Inbox` (callbacks only enqueue) that one thread drains; the receive
-time is when that thread takes the message (it keeps up, so within a millisecond or so of
-Zenoh's delivery). :func:`run_recorder` is the whole of ``tandem-record``.
+subscription to ``tandem/<fleet>/**`` into Zenoh's own FIFO channel (:meth:`Bus.stream
+<protocol.bus.Bus.stream>`: Zenoh's threads never take the GIL for a sample, which matters
+when the recorder shares a process with a whole fleet) and a liveliness watch into an
+:class:`~protocol.port.Inbox`, both drained in batches by one thread every
+:data:`DRAIN_PERIOD_S`; the receive time is when that thread takes the message (within
+about a drain period of Zenoh's delivery). :func:`run_recorder` is the whole of ``tandem-record``.
 """
 
 from __future__ import annotations
@@ -24,7 +26,7 @@ from typing import Final
 import foxglove
 from foxglove.websocket import WebSocketServer
 
-from protocol.bus import Bus
+from protocol.bus import Bus, Stream
 from protocol.bus_config import BusConfig
 from protocol.codec import SCHEMA_VERSION
 from protocol.errors import BusError
@@ -51,6 +53,12 @@ DEFAULT_LIVE_PORT: Final = 8765
 ANY_FLEET: Final = "*"
 #: How long a resync query for a missed start of an agent's deltas waits for the answer.
 RESYNC_TIMEOUT_S: Final = 2.0
+#: How long the recorder's thread sleeps when nothing is waiting: it wakes once per batch,
+#: not once per message (each wake-up is a GIL hand-over in a process full of agents).
+DRAIN_PERIOD_S: Final = 0.01
+#: Bus messages Zenoh holds for the recorder; a FIFO, so none is ever dropped (a full one
+#: would hold up the session's delivery until the recorder caught up).
+STREAM_CAPACITY: Final = 65536
 _BUS_SCHEMA: Final = foxglove.Schema(name=topics.BUS_SCHEMA, encoding="", data=b"")
 
 
@@ -193,6 +201,7 @@ class BusRecorder:
         self.recorder = recorder
         self.pattern = fleet_pattern(fleet)
         self.inbox = Inbox()
+        self._samples: Stream | None = None
         self._stop = threading.Event()
         self._resyncs: queue.SimpleQueue[tuple[str, str] | None] = queue.SimpleQueue()
         self._thread = threading.Thread(target=self._drain, name="recorder", daemon=True)
@@ -216,7 +225,7 @@ class BusRecorder:
 
     def start(self) -> None:
         """Subscribe and start draining."""
-        self.bus.subscribe(self.pattern, self.inbox, "sample")
+        self._samples = self.bus.stream(self.pattern, capacity=STREAM_CAPACITY)
         alive = self.pattern.removesuffix("/**") + "/alive/**"
         self.bus.watch_liveliness(alive, self.inbox, "alive")
         self._thread.start()
@@ -228,8 +237,8 @@ class BusRecorder:
         self._querier.join(timeout=RESYNC_TIMEOUT_S + 1)
         self._stop.set()
         self._thread.join(timeout=10)
-        for envelope in self.inbox.drain():
-            self._handle(envelope)
+        if self._thread.is_alive():
+            log.warning("recording: the recorder's thread did not finish within 10 s")
         dropped = sum(self.inbox.dropped.values())
         if dropped:
             log.warning("recording: %d messages were dropped (the recorder fell behind)", dropped)
@@ -240,16 +249,40 @@ class BusRecorder:
         return sum(self.inbox.dropped.values())
 
     def _drain(self) -> None:
-        while not self._stop.is_set():
-            envelope = self.inbox.get(0.05)
-            if envelope is not None:
-                self._handle(envelope)
+        while True:
+            stopping = self._stop.is_set()  # read first: one whole pass follows a stop
+            busy = self._take_waiting()
+            if stopping:
+                return
+            if not busy:
+                self._stop.wait(DRAIN_PERIOD_S)
+
+    def _take_waiting(self) -> bool:
+        """Record everything waiting now; whether there was anything."""
+        busy = False
+        if self._samples is not None:
+            while (sample := self._samples.try_recv()) is not None:
+                busy = True
+                self._record(*sample)
+        for envelope in self.inbox.drain():
+            busy = True
+            self._handle(envelope)
+        return busy
+
+    def _record(self, key: str, payload: bytes) -> None:
+        try:
+            self.recorder.take(key, payload)
+        except Exception as exc:  # kept for the owner (a dead drain thread would hide it)
+            if self.failure is None:
+                log.error("recording: %s could not be recorded: %r", key, exc)
+                self.failure = exc
 
     def _handle(self, envelope: Envelope) -> None:
+        if envelope.kind == "sample":
+            self._record(envelope.key, envelope.payload)
+            return
         try:
-            if envelope.kind == "sample":
-                self.recorder.take(envelope.key, envelope.payload)
-            elif envelope.kind in ("alive", "gone"):
+            if envelope.kind in ("alive", "gone"):
                 self.recorder.presence(envelope.kind, envelope.key)
         except Exception as exc:  # kept for the owner (a dead drain thread would hide it)
             if self.failure is None:
