@@ -73,6 +73,8 @@ class ExplorerAgent(VehicleAgent):
         self._pending: Assignment | None = None
         self._pending_since = 0.0
         self._last_executed = -1
+        #: The encoded report of the last executed order (sent again when asked).
+        self._last_report: bytes | None = None
         self._k_map = self.key("map")
         self._k_report = self.key("report")
         self._k_pose = self.key("pose")
@@ -122,10 +124,14 @@ class ExplorerAgent(VehicleAgent):
         self._check_assignment(assignment)
         self.authority.admit(assignment)  # a stale planner's order is rejected (issue 11)
         pending = self._pending
-        if assignment.iteration == self._last_executed or (
-            pending is not None and pending.iteration == assignment.iteration
-        ):
-            return  # a re-sent copy of an order already executed or pending
+        if assignment.iteration == self._last_executed:
+            # The coordinator sends an executed order again when it has no report of it: the
+            # report was lost on the way (a dropout), so it goes out once more.
+            if self._last_report is not None:
+                self.bus.put(self._k_report, self._last_report, "control")
+            return
+        if pending is not None and pending.iteration == assignment.iteration:
+            return  # a re-sent copy of the order pending
         self.worked()
         self._pending = assignment
         self._pending_since = self.loop.clock()
@@ -292,7 +298,8 @@ class ExplorerAgent(VehicleAgent):
             stamp_s=end.t_s,
             path_xy=path_xy,
         )
-        self.bus.put(self._k_report, codec.encode(report), "control")
+        self._last_report = codec.encode(report)
+        self.bus.put(self._k_report, self._last_report, "control")
         self._executed(assignment, outcome)
 
     def _sense_points(self, poses: list[VehiclePose]) -> list[VehiclePose]:

@@ -108,13 +108,18 @@ class IterationOrders:
             self.bus.put(self._key(agent_id), codec.encode(assignment), "control")
 
     def resend(self, status: AgentStatus) -> None:
-        """Send an order again whose report is missing while its agent says "ready"."""
+        """Send an order again whose report is missing while its agent says "ready".
+
+        Either the order was lost (the agent has not executed it) or its report was (the
+        agent has: it answers a copy of an executed order with its report again), so a
+        dropout costs a resend, not the iteration's report timeout.
+        """
         order = self.sent.get(status.agent_id)
         if order is None or status.agent_id in self.reports or status.state != "ready":
             return
         assignment, sent_at = order
         now = self.clock()
-        if status.last_iteration >= assignment.iteration or now - sent_at < RESEND_AFTER_S:
+        if now - sent_at < RESEND_AFTER_S:
             return
         log.info(
             "re-sending the order of iteration %d to %s", assignment.iteration, status.agent_id

@@ -347,7 +347,8 @@ def test_a_done_missed_is_read_by_query_when_a_coordinator_appears() -> None:
 
 
 def test_a_copy_of_an_order_is_executed_once() -> None:
-    """An order sent again (the coordinator missed its report) is not driven twice."""
+    """An order sent again (the coordinator missed its report, lost in a dropout) is not
+    driven twice: the agent sends the same report again."""
     port = FakePort()
     agent = _wired(port)
     order = codec.encode(
@@ -359,7 +360,9 @@ def test_a_copy_of_an_order_is_executed_once() -> None:
     port.deliver("tandem/f/agent/u1/assign", order)
     agent.loop.drain()
     agent._tick()
-    assert [r.iteration for r in port.sent("/report", Report)] == [2]
+    reports = port.sent("/report", Report)
+    assert [r.iteration for r in reports] == [2, 2] and reports[0] == reports[1]
+    assert agent.stats.iterations == 1
 
 
 def test_the_agent_announces_ready_again_after_its_work() -> None:

@@ -302,8 +302,9 @@ def test_a_restarted_coordinator_continues_after_the_agents_last_iteration() -> 
 
 
 def test_an_order_whose_report_is_missing_is_sent_again_to_a_ready_agent() -> None:
-    """An agent that says "ready" without having executed this iteration's order gets it
-    again (once per RESEND_AFTER_S), and not when it has executed it."""
+    """An agent that says "ready" without a report of this iteration's order gets it again
+    (once per RESEND_AFTER_S): the order was lost, or the report was (an agent that executed
+    it answers with its report again)."""
     now = [0.0]
     port = FakePort()
     coord = ExplorationCoordinator(
@@ -327,7 +328,7 @@ def test_an_order_whose_report_is_missing_is_sent_again_to_a_ready_agent() -> No
     now[0] = RESEND_AFTER_S * 5
     port.deliver("tandem/f/agent/u1/status", _status(3, "za", last_iteration=0))
     coord.loop.drain()
-    assert port.sent("/assign", Assignment) == [order]
+    assert port.sent("/assign", Assignment) == [order, order]
 
 
 def test_the_status_query_answers_the_run_state() -> None:
