@@ -166,9 +166,11 @@ def proofs(limit_s: float) -> None:
         lib = read_gtsplib(GTSP / f"{row['instance']}.gtsp")
         sol = make_solver("exact", limit_s, lib.instance.n).solve(lib.instance)
         proof = "proven optimal" if sol.proven_optimal else f"gap {100 * sol.gap:.2f}%"
+        found = "" if sol.time_to_best_s is None else f" at {sol.time_to_best_s:.2f} s"
         print(
             f"  {row['instance']:11s} {float(row['value']):7.0f} | {sol.cost:7.0f} "
-            f"{sol.solve_time_s:6.2f} s {proof:16s} ({sol.solver})"
+            f"{sol.solve_time_s:6.2f} s {proof:16s} ({sol.solver}; tour by "
+            f"{sol.producer}{found})"
         )
 
 

@@ -1,15 +1,20 @@
 """``tandem-sim watchman``: plan inspection tours for a problem file or a GTSPLIB instance.
 
 Writes ``{tours, total_length, seen_targets, proven_optimal, gap, solve_time_s}`` (plus
-``lower_bound``, ``rounding_error_bound``, ``solver``) as JSON. For a ``.gtsp`` file the one
-tour holds 1-based GTSPLIB vertex ids and ``total_length`` uses TSPLIB distances;
-``seen_targets`` then lists the (1-based) sets visited.
+``lower_bound``, ``rounding_error_bound``, ``solver``, ``found_by``, ``time_to_best_s``,
+``wall_time_s``) as JSON. ``--time-limit`` bounds the wall time of the whole solve, any warm
+start included; ``solver`` names the solver that returned the tours, ``found_by`` the one
+that produced them and ``time_to_best_s`` when it did (seconds into the solve);
+``wall_time_s`` is the command's own wall time from reading the file to the answer. For a
+``.gtsp`` file the one tour holds 1-based GTSPLIB vertex ids and ``total_length`` uses
+TSPLIB distances; ``seen_targets`` then lists the (1-based) sets visited.
 """
 
 from __future__ import annotations
 
 import argparse
 import json
+import time
 from pathlib import Path
 from typing import Any
 
@@ -44,7 +49,7 @@ def register(subparsers: argparse._SubParsersAction[argparse.ArgumentParser]) ->
     p.add_argument(
         "--solver", choices=list(SOLVERS), default="exact", help="GTSP solver (registry name)"
     )
-    p.add_argument("--time-limit", type=float, default=60.0, help="solver time limit, s")
+    p.add_argument("--time-limit", type=float, default=60.0, help="wall time of the whole solve, s")
     p.add_argument("--json", type=Path, required=True, help="output JSON file")
     p.set_defaults(func=run)
 
@@ -66,6 +71,8 @@ def _solve(args: argparse.Namespace) -> dict[str, Any]:
             "lower_bound": sol.lower_bound if sol.has_bound else None,
             "rounding_error_bound": sol.rounding_error_bound,
             "solver": sol.solver,
+            "found_by": sol.producer,
+            "time_to_best_s": sol.time_to_best_s,
             "instance": lib.name,
         }
     problem = load_problem(args.file)
@@ -81,6 +88,8 @@ def _solve(args: argparse.Namespace) -> dict[str, Any]:
         "lower_bound": plan.lower_bound if plan.has_bound else None,
         "rounding_error_bound": plan.rounding_error_bound,
         "solver": plan.solver,
+        "found_by": plan.found_by or plan.solver,
+        "time_to_best_s": plan.time_to_best_s,
         "depots": args.depots,
         "paths": [[list(p) for p in path] for path in plan.paths],
     }
@@ -94,10 +103,12 @@ def run(args: argparse.Namespace) -> int:
         return fail(PROG, f"--time-limit must be > 0, got {args.time_limit}")
     if args.file.suffix.lower() == ".gtsp" and args.robots != 1:
         return fail(PROG, f"a GTSPLIB instance is a single tour; drop --robots (got {args.robots})")
+    t0 = time.perf_counter()
     try:
         out = _solve(args)
     except CoordinatorError as exc:
         return fail(PROG, exc)
+    out["wall_time_s"] = time.perf_counter() - t0
     try:
         args.json.write_text(json.dumps(out, indent=2) + "\n")
     except OSError as exc:
@@ -107,8 +118,11 @@ def run(args: argparse.Namespace) -> int:
         if out["proven_optimal"]
         else ("no bound" if out["gap"] is None else f"gap {100 * out['gap']:.2f}%")
     )
+    found = out["time_to_best_s"]
+    when = "" if found is None else f" at {found:.2f} s"
     print(
         f"{len(out['tours'])} tour(s), length {out['total_length']:.3f}, {proof}, "
-        f"{out['solve_time_s']:.2f} s ({out['solver']}); wrote {args.json}"
+        f"{out['solve_time_s']:.2f} s ({out['solver']}; tour by {out['found_by']}{when}); "
+        f"wrote {args.json}"
     )
     return 0

@@ -34,7 +34,8 @@ class GtspLibRow:
         clusters: number of clusters.
         nodes: number of vertices.
         solver: registry name of the solver run.
-        produced_by: the solver that produced the tour (``GtspSolution.solver``).
+        produced_by: the solver that produced the tour (``GtspSolution.producer``: an
+            exact solver's warm start, or the solver itself).
         best_known: best known value (NaN when the folder's values.csv has none).
         tour: length of the tour found.
         gap_pct: ``100 (tour / best_known - 1)`` (NaN without a best known value).
@@ -122,7 +123,7 @@ def run_gtsplib(
                 clusters=len(inst.clusters),
                 nodes=inst.n,
                 solver=name,
-                produced_by=sol.solver,
+                produced_by=sol.producer,
                 best_known=best,
                 tour=sol.cost,
                 gap_pct=100 * (sol.cost / best - 1) if best > 0 else math.nan,

@@ -18,7 +18,12 @@ from coordinator.watchman.milp import MilpSolver
 from coordinator.watchman.pyvrp_solver import HeuristicSolver
 from coordinator.watchman.solver import GtspSolver
 
-__all__ = ["ExactSolver", "exact_solver"]
+__all__ = ["LOCAL_STALL", "SEED_STALL", "ExactSolver", "exact_solver"]
+
+#: PyVRP iterations without a better tour after which the exact solver's seed stops.
+SEED_STALL = 1000
+#: Idle kicks after which the seed's GTSP local search stops.
+LOCAL_STALL = 50
 
 
 @dataclass(frozen=True, slots=True, kw_only=True)
@@ -43,17 +48,21 @@ class ExactSolver:
 def exact_solver(time_limit_s: float, size_hint: int) -> ExactSolver:
     """HiGHS branch and cut seeded by the heuristic (the registry's ``"exact"``).
 
-    ``size_hint`` (number of GTSP vertices, roughly) sets the seed search time: the
-    heuristic (:class:`HeuristicSolver`, no LP bound) for 0.02 s per vertex (at most a tenth
-    of the limit), then, on symmetric single-tour
-    instances, the GTSP local search (``GtspLocalSearch``) for up to 0.01 s per vertex (at
-    most a fifth of the limit; it stops earlier once it stalls).
+    ``time_limit_s`` is the wall time of the whole solve, the seed included. ``size_hint``
+    (number of GTSP vertices, roughly) caps the seed search: the heuristic
+    (:class:`HeuristicSolver`, no LP bound) for up to 0.02 s per vertex (at most a fifth
+    of the limit), stopping once PyVRP has gone ``SEED_STALL`` iterations without a better
+    tour; then, on symmetric single-tour instances, the GTSP local search
+    (``GtspLocalSearch``) for up to 0.005 s per vertex (at most a twentieth of the limit),
+    stopping after ``LOCAL_STALL`` idle kicks. On 40d198 PyVRP's last improvement comes
+    after about 1300 iterations (0.5 s), so the seed costs about a second of the ten.
     """
-    seed_s = min(time_limit_s / 10, max(0.1, 0.02 * size_hint))
-    local_s = min(time_limit_s / 5, max(0.1, 0.01 * size_hint))
+    seed_s = min(time_limit_s / 5, max(0.1, 0.02 * size_hint))
+    local_s = min(time_limit_s / 20, max(0.05, 0.005 * size_hint))
     seed = GtspLocalSearch(
-        seed=HeuristicSolver(time_limit_s=seed_s, bound_fraction=0.0),
+        seed=HeuristicSolver(time_limit_s=seed_s, bound_fraction=0.0, max_stall=SEED_STALL),
         time_limit_s=local_s,
+        max_stall=LOCAL_STALL,
         rng=np.random.default_rng(0),
     )
     return ExactSolver(

@@ -151,7 +151,9 @@ class GtspSolution:
             solver does not report it).
         rounding_error_bound: worst-case effect of integer scaling on the optimality of
             ``cost`` (0 when the solver works on the real costs).
-        solver: name of the solver that produced the routes.
+        solver: name of the solver that returned the routes (and proved their bound).
+        found_by: name of the solver that produced the routes, when another solver ran
+            inside it (an exact solver's warm start); empty when it is ``solver`` itself.
         nodes: size of the problem the solver searched: the GTSP's vertices, or the ATSP's
             nodes after a reduction (0: not reported).
     """
@@ -165,6 +167,7 @@ class GtspSolution:
     time_to_best_s: float | None = None
     rounding_error_bound: float = 0.0
     solver: str = field(default="")
+    found_by: str = ""
     nodes: int = 0
 
     def __post_init__(self) -> None:
@@ -175,6 +178,11 @@ class GtspSolution:
         if self.lower_bound > 0 and self.cost - self.lower_bound <= _CLOSED * self.cost:
             # A bound that meets the cost is a proof, whatever the solver said.
             object.__setattr__(self, "proven_optimal", True)
+
+    @property
+    def producer(self) -> str:
+        """The solver that produced the routes (``found_by``, else ``solver``)."""
+        return self.found_by or self.solver
 
     @property
     def has_bound(self) -> bool:

@@ -21,7 +21,7 @@ tour by a strictly cheaper one.
 from __future__ import annotations
 
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 from numpy.typing import NDArray
@@ -82,6 +82,7 @@ class GtspLocalSearch:
         deadline = time.perf_counter() + self.time_limit_s
         tour = search.improve(np.asarray(start.routes[0], dtype=np.int64))
         best, best_cost = tour, search.cost(tour)
+        found_at = time.perf_counter() - t0
         current, stall = tour, 0
         while stall < self.max_stall and time.perf_counter() < deadline:
             cand = search.improve(search.kick(current, self.rng))
@@ -90,18 +91,20 @@ class GtspLocalSearch:
                 current = cand  # threshold acceptance: walk near the best tour
             if cost < best_cost - 1e-9 * max(1.0, best_cost):
                 best, best_cost, stall = cand, cost, 0
+                found_at = time.perf_counter() - t0
             else:
                 stall += 1
         route = tuple(int(v) for v in best)
         cost = route_cost(instance, [route], ())
-        if cost >= start.cost:
-            return start
+        if cost >= start.cost:  # the seed's tour stands; the time is the whole solve's
+            return replace(start, solve_time_s=time.perf_counter() - t0)
         return GtspSolution(
             routes=(route,),
             finishes=(),
             cost=cost,
             lower_bound=min(start.lower_bound, cost),
             solve_time_s=time.perf_counter() - t0,
+            time_to_best_s=found_at,
             rounding_error_bound=0.0,
             solver=f"{start.solver}+local",
             nodes=instance.n,

@@ -43,6 +43,9 @@ from coordinator.watchman.gtsp import (
 from coordinator.watchman.solver import GtspSolver
 from coordinator.watchman.sym_model import SymModel
 
+#: Branch and bound runs only with at least this share of the time limit left.
+_MIP_MIN = 0.1
+
 
 def symmetric_applicable(instance: GtspInstance) -> bool:
     """Whether the fast path applies: one closed tour, exactly one vertex per (disjoint)
@@ -59,13 +62,14 @@ class SymmetricGtspSolver:
         time_limit_s: wall-time budget, warm start included.
         warm_start: a solver whose tour seeds the incumbent and the fixing (``None``: none).
         root_fraction: share of the time left after the warm start that the root
-            cutting-plane loop may use.
+            cutting-plane loop may use (it stops earlier once it proves the incumbent or
+            runs out of cuts; branch and bound has the rest).
         mip_rel_gap: relative gap at which a round counts as optimal.
     """
 
     time_limit_s: float = 10.0
     warm_start: GtspSolver | None = None
-    root_fraction: float = 0.8
+    root_fraction: float = 0.95
     mip_rel_gap: float = 1e-9
 
     def __post_init__(self) -> None:
@@ -94,14 +98,25 @@ class SymmetricGtspSolver:
         if self.warm_start is not None:
             seed = self.warm_start.solve(instance)
             check_solution(instance, seed.routes, seed.finishes)
-            best = GtspSolution(routes=seed.routes, finishes=(), cost=seed.cost)
+            found = seed.solve_time_s if seed.time_to_best_s is None else seed.time_to_best_s
+            best = GtspSolution(
+                routes=seed.routes,
+                finishes=(),
+                cost=seed.cost,
+                time_to_best_s=min(found, time.perf_counter() - t0),
+                found_by=seed.producer,
+            )
         model = SymModel(instance, None if best is None else best.routes[0])
         root_end = time.perf_counter() + self.root_fraction * (deadline - time.perf_counter())
-        lower = model.root(root_end)
+        target = math.inf if best is None else best.cost - model.slack(best.cost)
+        lower = model.root(root_end, target)
         if best is not None and lower >= best.cost - model.slack(best.cost):
             return _result(instance, best, best.cost, True, t0)
-        if best is not None and not model.lp_ok:
+        if best is not None and model.best_duals is None:
             return _result(instance, best, lower, False, t0)  # no LP optimum: no bound, no fixing
+        if best is not None and deadline - time.perf_counter() < _MIP_MIN * self.time_limit_s:
+            # Adding the edges and presolving alone would overrun the limit.
+            return _result(instance, best, lower, False, t0)
         model.prepare_mip(math.inf if best is None else best.cost - model.slack(best.cost))
         while (left := deadline - time.perf_counter()) > 0:
             cutoff = None if best is None else best.cost - model.slack(best.cost)
@@ -113,7 +128,13 @@ class SymmetricGtspSolver:
             if out.tour is not None:
                 cost = route_cost(instance, [out.tour], ())
                 if best is None or cost < best.cost:
-                    best = GtspSolution(routes=(out.tour,), finishes=(), cost=cost)
+                    best = GtspSolution(
+                        routes=(out.tour,),
+                        finishes=(),
+                        cost=cost,
+                        time_to_best_s=time.perf_counter() - t0,
+                        found_by="milp-sym",
+                    )
             # A bound below the cutoff is valid; above it, the incumbent is the answer.
             ceiling = math.inf if best is None else best.cost
             lower = max(lower, min(out.bound, ceiling))
@@ -148,6 +169,10 @@ def _result(
         lower_bound=lb,
         proven_optimal=proven,
         solve_time_s=time.perf_counter() - t0,
+        time_to_best_s=time.perf_counter() - t0
+        if best.time_to_best_s is None
+        else best.time_to_best_s,
         solver="milp-sym",
+        found_by=best.found_by or "milp-sym",
         nodes=instance.n,
     )

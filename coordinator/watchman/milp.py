@@ -67,8 +67,17 @@ class MilpSolver:
             lower = model.root_cuts(t0 + self.time_limit_s / 2)
         best: GtspSolution | None = None
         if self.warm_start is not None:
-            best = self.warm_start.solve(instance)
-            check_solution(instance, best.routes, best.finishes)
+            seed_t0 = time.perf_counter() - t0
+            seed = self.warm_start.solve(instance)
+            check_solution(instance, seed.routes, seed.finishes)
+            found = seed.solve_time_s if seed.time_to_best_s is None else seed.time_to_best_s
+            best = GtspSolution(
+                routes=seed.routes,
+                finishes=seed.finishes,
+                cost=seed.cost,
+                time_to_best_s=min(seed_t0 + found, time.perf_counter() - t0),
+                found_by=seed.producer,
+            )
         while True:
             left = self.time_limit_s - (time.perf_counter() - t0)
             if left <= 0:
@@ -81,7 +90,13 @@ class MilpSolver:
             if not cuts:
                 cost = route_cost(instance, routes, finishes)
                 if best is None or cost < best.cost - 1e-9:
-                    best = GtspSolution(routes=routes, finishes=finishes, cost=cost)
+                    best = GtspSolution(
+                        routes=routes,
+                        finishes=finishes,
+                        cost=cost,
+                        time_to_best_s=time.perf_counter() - t0,
+                        found_by="milp",
+                    )
                 if finished:
                     lower = max(lower, min(bound, best.cost))
                     return _result(instance, best, lower, True, t0)
@@ -115,6 +130,10 @@ def _result(
         lower_bound=min(lower, best.cost),
         proven_optimal=proven,
         solve_time_s=time.perf_counter() - t0,
+        time_to_best_s=time.perf_counter() - t0
+        if best.time_to_best_s is None
+        else best.time_to_best_s,
         solver="milp",
+        found_by=best.found_by or "milp",
         nodes=instance.n,
     )

@@ -30,7 +30,9 @@ class WatchmanPlan:
         has_bound: whether the solver proved a bound at all (else gap and bound mean nothing).
         solve_time_s: solver wall time.
         rounding_error_bound: worst-case effect of integer scaling inside the solver.
-        solver: which solver produced the tours.
+        solver: which solver returned the tours (and proved their bound).
+        found_by: which solver produced the tours (an exact solver's warm start, say).
+        time_to_best_s: when, in the solve, the tours were found (``None``: not reported).
     """
 
     tours: tuple[tuple[int, ...], ...]
@@ -45,6 +47,8 @@ class WatchmanPlan:
     rounding_error_bound: float
     solver: str
     has_bound: bool = True
+    found_by: str = ""
+    time_to_best_s: float | None = None
 
 
 def plan_inspection(
@@ -84,4 +88,6 @@ def plan_inspection(
         solve_time_s=sol.solve_time_s,
         rounding_error_bound=sol.rounding_error_bound,
         solver=sol.solver,
+        found_by=sol.producer,
+        time_to_best_s=sol.time_to_best_s,
     )

@@ -44,9 +44,13 @@ __all__ = ["HeuristicSolver", "PyVrpSolver", "heuristic_solver"]
 class _Stop:
     """PyVRP stopping criterion: a deadline and an iteration cap; records time to best."""
 
-    def __init__(self, deadline: float, max_iterations: int | None, t0: float) -> None:
+    def __init__(
+        self, deadline: float, max_iterations: int | None, t0: float, max_stall: int | None
+    ) -> None:
         self.deadline, self.max_iterations, self.t0 = deadline, max_iterations, t0
+        self.max_stall = max_stall
         self.iterations = 0
+        self.best_iteration = 0
         self.best = math.inf
         self.time_to_best_s = 0.0
 
@@ -54,8 +58,11 @@ class _Stop:
         now = time.perf_counter()
         if best_cost < self.best:
             self.best, self.time_to_best_s = best_cost, now - self.t0
+            self.best_iteration = self.iterations
         self.iterations += 1
         if self.max_iterations is not None and self.iterations > self.max_iterations:
+            return True
+        if self.max_stall is not None and self.iterations - self.best_iteration > self.max_stall:
             return True
         return now >= self.deadline
 
@@ -71,11 +78,14 @@ class PyVrpSolver:
         resolution: integer cost of the longest arc after scaling (real costs only).
         bound_fraction: share of the time limit spent first on an LP lower bound (the
             MILP's root cutting-plane loop) so that a gap can be reported; 0 skips it.
+        max_stall: stop after this many iterations without a better solution (``None``:
+            no such stop); like ``max_iterations`` it keeps the result deterministic.
     """
 
     time_limit_s: float = 2.0
     seed: int = 0
     max_iterations: int | None = None
+    max_stall: int | None = None
     resolution: int = 1_000_000
     bound_fraction: float = 0.0
 
@@ -86,6 +96,8 @@ class PyVrpSolver:
             )
         if self.max_iterations is not None and self.max_iterations < 1:
             raise WatchmanError(f"max_iterations must be >= 1 or None, got {self.max_iterations}")
+        if self.max_stall is not None and self.max_stall < 1:
+            raise WatchmanError(f"max_stall must be >= 1 or None, got {self.max_stall}")
         if not 0 <= self.bound_fraction < 1:
             raise WatchmanError(f"bound_fraction must be in [0, 1), got {self.bound_fraction}")
         if not 100 <= self.resolution <= 10**9:
@@ -102,7 +114,7 @@ class PyVrpSolver:
         if self.bound_fraction > 0:
             bound = lp_lower_bound(instance, self.bound_fraction * self.time_limit_s)
         model = build_model(instance, self.resolution)
-        stop = _Stop(deadline, self.max_iterations, t0)
+        stop = _Stop(deadline, self.max_iterations, t0, self.max_stall)
         res = solve(model.data, stop, seed=self.seed, collect_stats=False, display=False)
         routes, finishes = _decode(instance, model, res.best)
         check_solution(instance, routes, finishes)
@@ -182,12 +194,15 @@ class HeuristicSolver:
         seed: PyVRP's seed.
         bound_fraction: share of the time spent first on an LP lower bound (0: none).
         pyvrp_share: PyVRP's share of the search time on watchman GTSPs.
+        max_stall: PyVRP stops after this many iterations without improvement (``None``:
+            it runs to its time); OR-Tools, where it runs, then has the time left.
     """
 
     time_limit_s: float = 2.0
     seed: int = 0
     bound_fraction: float = 0.2
     pyvrp_share: float = 0.25
+    max_stall: int | None = None
 
     def __post_init__(self) -> None:
         if not (math.isfinite(self.time_limit_s) and self.time_limit_s > 0):
@@ -210,7 +225,9 @@ class HeuristicSolver:
         best: GtspSolution | None = None
         to_best = 0.0
         try:
-            best = PyVrpSolver(time_limit_s=max(0.01, share * left), seed=self.seed).solve(instance)
+            best = PyVrpSolver(
+                time_limit_s=max(0.01, share * left), seed=self.seed, max_stall=self.max_stall
+            ).solve(instance)
             to_best = (best.time_to_best_s or 0.0) + (time.perf_counter() - t0 - best.solve_time_s)
         except WatchmanError:
             pass  # no feasible routes in a tiny slice of time: OR-Tools takes it all

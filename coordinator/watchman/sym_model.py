@@ -80,7 +80,11 @@ class SymModel:
             h.addRow(1.0, 1.0, idx.size, idx, np.ones(idx.size))
         self.h = h
         self.lp_ok = False
+        self.row_cap = 2 * n  # cut rows kept before slack ones are dropped
+        #: The Lagrangian bound and reduced costs of the best optimal LP so far.
+        self.best_duals: tuple[float, NDArray[np.float64]] | None = None
         self.owner = owner
+        self.cluster_arrays = [np.asarray(c, dtype=np.int64) for c in inst.clusters]
         self.add_edges(self._candidates(owner, seed_tour))
         self.add_pair_rows()
 
@@ -189,19 +193,41 @@ class SymModel:
             self.row_key.append(None)
 
     def add_set_cuts(self, cuts: list[SetCut]) -> None:
-        """Rows ``x(δ(S)) - 2 y(S ∩ C_l) + 2 y(S ∩ C_h) >= 0`` over the edges in the model."""
+        """Rows ``x(δ(S)) - 2 y(S ∩ C_l) + 2 y(S ∩ C_h) >= 0`` over the edges in the model.
+
+        All rows go to HiGHS in one call (one ``addRow`` per cut cost a tenth of a round).
+        """
         if not cuts:
             return
         ge = np.asarray(self.col_edge, dtype=np.int64)
+        eu, ev = self.eu[ge], self.ev[ge]
+        starts: list[int] = []
+        idx: list[NDArray[np.int64]] = []
+        val: list[NDArray[np.float64]] = []
+        size = 0
         for side, cl, ch in cuts:
-            cross = np.flatnonzero(side[self.eu[ge]] != side[self.ev[ge]]) + self.n
-            gain = [v for v in self.inst.clusters[cl] if side[v]]
-            loss = [v for v in self.inst.clusters[ch] if side[v]]
-            cols = np.array([*cross.tolist(), *gain, *loss], dtype=np.int32)
-            coefs = np.array([1.0] * cross.size + [-2.0] * len(gain) + [2.0] * len(loss))
-            self.h.addRow(0.0, _INF, cols.size, cols, coefs)
+            cross = np.flatnonzero(side[eu] != side[ev]) + self.n
+            gain = self.cluster_arrays[cl][side[self.cluster_arrays[cl]]]
+            loss = self.cluster_arrays[ch][side[self.cluster_arrays[ch]]]
+            starts.append(size)
+            idx.append(np.concatenate([cross, gain, loss]))
+            val.append(
+                np.concatenate(
+                    [np.ones(cross.size), np.full(gain.size, -2.0), np.full(loss.size, 2.0)]
+                )
+            )
+            size += idx[-1].size
             self._add_row_meta(side, inside=False, rhs=0.0, upper=False)
             self.row_key.append(None)
+        self.h.addRows(
+            len(cuts),
+            np.zeros(len(cuts)),
+            np.full(len(cuts), _INF),
+            size,
+            np.array(starts, dtype=np.int32),
+            np.concatenate(idx).astype(np.int32),
+            np.concatenate(val),
+        )
 
     def _vertex_cluster_load(self, x: NDArray[np.float64]) -> NDArray[np.float64]:
         """``x(E(v, C_l))`` for every vertex ``v`` and cluster ``l`` (an ``n x k`` array)."""
@@ -248,7 +274,7 @@ class SymModel:
         valid (a slack row's slack is basic), so the next round starts hot.
         """
         base = self.n + self.k
-        if len(self.sides) <= 2 * self.n:
+        if len(self.sides) <= self.row_cap:
             return
         sol = self.h.getSolution()
         act = np.asarray(sol.row_value)[base:]
@@ -317,25 +343,34 @@ class SymModel:
         lower = sigma + float(np.minimum(red, 0.0).sum()) + y_part
         return lower, red
 
-    def root(self, deadline: float) -> float:
+    def root(self, deadline: float, target: float = math.inf) -> float:
         """Cutting planes and pricing on the LP; returns the best Lagrangian lower bound.
+
+        The loop stops at ``deadline``, when no cut and no priced edge is left, or as soon
+        as the bound reaches ``target`` (the incumbent's cost less the slack: a proof).
 
         Every optimal LP of the loop gives a valid bound (see :meth:`duals`), so the best of
         them is kept: when the time limit interrupts an LP (``lp_ok`` false), the bound of
         the previous rounds is still reported.
         """
         h = self.h
-        best = 0.0
+        best = -math.inf
         while True:
             self._limit(deadline - time.perf_counter())
             h.run()
-            if h.getModelStatus() != highspy.HighsModelStatus.kOptimal:
+            status = h.getModelStatus()
+            if status == highspy.HighsModelStatus.kInfeasible and not self.in_model.all():
+                # The restricted graph has no point left (no seed tour in it): take all.
+                self.add_edges(np.flatnonzero(~self.in_model))
+                continue
+            if status != highspy.HighsModelStatus.kOptimal:
                 self.lp_ok = False
-                return best
+                return max(best, 0.0)
             self.lp_ok = True
             lower, red = self.duals()
-            best = max(best, lower)
-            if time.perf_counter() >= deadline:
+            if lower > best:
+                best, self.best_duals = lower, (lower, red)
+            if best >= target or time.perf_counter() >= deadline:
                 break
             val = np.asarray(h.getSolution().col_value)
             y, x = val[: self.n], val[self.n :]
@@ -351,7 +386,7 @@ class SymModel:
                 break
             # Pricing every round keeps the Lagrangian bound close to the LP value.
             self.add_edges(neg[np.argsort(red[neg])][: _PRICE_BATCH * self.n])
-        return best
+        return max(best, 0.0)
 
     def prepare_mip(self, cutoff: float) -> None:
         """Add absent edges that may be in a tour below ``cutoff``; fix hopeless ones at 0.
@@ -361,10 +396,10 @@ class SymModel:
         ``lower + d_e >= cutoff`` rules ``x_e = 1`` out of every tour below the cutoff.
         Without an optimal LP every edge joins.
         """
-        if not self.lp_ok:
+        if self.best_duals is None:
             self.add_edges(np.flatnonzero(~self.in_model))
             return
-        lower, red = self.duals()
+        lower, red = self.best_duals
         margin = 1e-6 * max(1.0, abs(cutoff))
         useful = lower + np.maximum(red, 0.0) < cutoff + margin
         ge = np.asarray(self.col_edge, dtype=np.int64)
