@@ -21,7 +21,7 @@ from coordinator.watchman.solver import GtspSolver
 __all__ = ["LOCAL_STALL", "SEED_STALL", "ExactSolver", "exact_solver"]
 
 #: PyVRP iterations without a better tour after which the exact solver's seed stops.
-SEED_STALL = 1000
+SEED_STALL = 500
 #: Idle kicks after which the seed's GTSP local search stops.
 LOCAL_STALL = 50
 
@@ -54,8 +54,10 @@ def exact_solver(time_limit_s: float, size_hint: int) -> ExactSolver:
     of the limit), stopping once PyVRP has gone ``SEED_STALL`` iterations without a better
     tour; then, on symmetric single-tour instances, the GTSP local search
     (``GtspLocalSearch``) for up to 0.005 s per vertex (at most a twentieth of the limit),
-    stopping after ``LOCAL_STALL`` idle kicks. On 40d198 PyVRP's last improvement comes
-    after about 1300 iterations (0.5 s), so the seed costs about a second of the ten.
+    stopping after ``LOCAL_STALL`` idle kicks. On 40d198 (seeds 0-5) PyVRP then stops after
+    0.1-0.4 s, sometimes 1% above the optimum, and the local search brings every one of
+    them to the optimum 10557 in about 0.2 s more: the seed costs about half a second of
+    the ten, against about three before.
     """
     seed_s = min(time_limit_s / 5, max(0.1, 0.02 * size_hint))
     local_s = min(time_limit_s / 20, max(0.05, 0.005 * size_hint))

@@ -69,7 +69,7 @@ class SymmetricGtspSolver:
 
     time_limit_s: float = 10.0
     warm_start: GtspSolver | None = None
-    root_fraction: float = 0.95
+    root_fraction: float = 0.98
     mip_rel_gap: float = 1e-9
 
     def __post_init__(self) -> None:

@@ -90,7 +90,9 @@ class SymCutSeparator:
     """Separation routines bound to one instance's clusters.
 
     Attributes:
-        max_cuts: a fractional round stops looking once it has this many cuts.
+        max_cuts: a fractional round stops looking once it has this many cuts (default
+            ``n / 4``: on 40d198 the root bound after 8 s was 10530-10557 with 49 cuts a
+            round against 10470-10510 with 99, more rounds of cheaper flows).
     """
 
     def __init__(self, n: int, clusters: Sequence[Sequence[int]], max_cuts: int = 0) -> None:
@@ -99,7 +101,7 @@ class SymCutSeparator:
         self.owner = np.full(n, -1)
         for k, c in enumerate(self.clusters):
             self.owner[c] = k
-        self.max_cuts = max_cuts if max_cuts > 0 else max(8, n // 2)
+        self.max_cuts = max_cuts if max_cuts > 0 else max(8, n // 4)
         self._next_source = 0  # source clusters rotate between rounds
 
     def lift(self, side: BoolArray, y: FloatArray) -> SetCut | None:

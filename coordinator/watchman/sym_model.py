@@ -19,6 +19,7 @@ from dataclasses import dataclass
 import highspy
 import numpy as np
 from numpy.typing import NDArray
+from scipy.sparse import csr_matrix, diags
 
 from coordinator.watchman.gtsp import GtspInstance
 from coordinator.watchman.sym_cuts import SetCut, SymCutSeparator, components
@@ -309,13 +310,15 @@ class SymModel:
 
         A crossing row has ``a_uv = m_u + m_v - 2 m_u m_v`` and an inside row
         ``a_uv = m_u m_v`` (``m`` its vertex mask), so the sum is two matrix products.
+        They are sparse products: the dense ones went to the multithreaded BLAS, which on
+        the loaded 2-core machine took 37 ms a round (now about 8 ms).
         """
         row_of, bool_masks, ins = self._terms(rows)
-        masks = bool_masks.astype(np.float64)
+        masks = csr_matrix(bool_masks, dtype=np.float64)
         mu = mu[row_of]
         cross_w = np.where(ins, 0.0, mu)
-        lin = cross_w @ masks
-        quad = masks.T @ ((np.where(ins, mu, -2.0 * mu))[:, None] * masks)
+        lin = np.asarray(masks.T @ cross_w).ravel()
+        quad = (masks.T @ (diags(np.where(ins, mu, -2.0 * mu)) @ masks)).toarray()
         out: NDArray[np.float64] = lin[self.eu] + lin[self.ev] + quad[self.eu, self.ev]
         return out
 
