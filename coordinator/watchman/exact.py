@@ -50,7 +50,7 @@ def exact_solver(time_limit_s: float, size_hint: int) -> ExactSolver:
 
     ``time_limit_s`` is the wall time of the whole solve, the seed included. ``size_hint``
     (number of GTSP vertices, roughly) caps the seed search: the heuristic
-    (:class:`HeuristicSolver`, no LP bound) for up to 0.02 s per vertex (at most a fifth
+    (:class:`HeuristicSolver`, no LP bound) for up to 0.02 s per vertex (at most a tenth
     of the limit), stopping once PyVRP has gone ``SEED_STALL`` iterations without a better
     tour; then, on symmetric single-tour instances, the GTSP local search
     (``GtspLocalSearch``) for up to 0.005 s per vertex (at most a twentieth of the limit),
@@ -59,7 +59,7 @@ def exact_solver(time_limit_s: float, size_hint: int) -> ExactSolver:
     them to the optimum 10557 in about 0.2 s more: the seed costs about half a second of
     the ten, against about three before.
     """
-    seed_s = min(time_limit_s / 5, max(0.1, 0.02 * size_hint))
+    seed_s = min(time_limit_s / 10, max(0.1, 0.02 * size_hint))
     local_s = min(time_limit_s / 20, max(0.05, 0.005 * size_hint))
     seed = GtspLocalSearch(
         seed=HeuristicSolver(time_limit_s=seed_s, bound_fraction=0.0, max_stall=SEED_STALL),

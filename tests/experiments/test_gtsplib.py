@@ -35,7 +35,7 @@ def _parse(argv: list[str]) -> argparse.Namespace:
 
 def test_rows_give_best_known_gap_and_proof(folder: Path) -> None:
     """Each instance gets a heuristic and an exact row; the exact one is proven at 0 gap."""
-    rows = run_gtsplib(folder, 1.0)
+    rows = run_gtsplib(folder, 2.0)  # 1 s left 7ftv33's MILP unproven on a loaded machine
     assert [(r.instance, r.solver) for r in rows] == [
         ("3burma14", "heuristic"),
         ("3burma14", "exact"),
