@@ -35,7 +35,11 @@ def _parse(argv: list[str]) -> argparse.Namespace:
 
 def test_rows_give_best_known_gap_and_proof(folder: Path) -> None:
     """Each instance gets a heuristic and an exact row; the exact one is proven at 0 gap."""
-    rows = run_gtsplib(folder, 1.0)
+    heuristic = run_gtsplib(folder, 2.0, solvers=("heuristic",))
+    # The exact solver stops at its proof (about 2.5 s for 7ftv33 on 2 idle cores); the long
+    # limit only keeps a loaded machine from turning this into a timing test.
+    exact = run_gtsplib(folder, 120.0, solvers=("exact",))
+    rows = [row for pair in zip(heuristic, exact, strict=True) for row in pair]
     assert [(r.instance, r.solver) for r in rows] == [
         ("3burma14", "heuristic"),
         ("3burma14", "exact"),
@@ -46,7 +50,7 @@ def test_rows_give_best_known_gap_and_proof(folder: Path) -> None:
         assert r.tour == r.best_known
         assert r.gap_pct == 0.0
         assert 0 <= r.time_to_best_s <= r.solve_time_s
-    assert all(r.proven for r in rows if r.solver == "exact")
+    assert all(r.proven for r in exact)
     assert rows[0].produced_by == "pyvrp"
     assert "heuristic: mean gap 0.000%" in report(rows)
 
