@@ -81,3 +81,23 @@ def test_console_scripts_live_in_cli() -> None:
     assert scripts
     for name, target in scripts.items():
         assert target.startswith("cli."), f"{name} -> {target} is outside cli/"
+
+
+#: The longest a module may grow (STYLE.md: modules that fit on a few screens; split a module
+#: by responsibility before it passes this).
+MAX_MODULE_LINES = 450
+
+
+@pytest.mark.parametrize("path", _modules(), ids=lambda p: str(p.relative_to(REPO)))
+def test_modules_stay_short(path: Path) -> None:
+    """No module is longer than MAX_MODULE_LINES."""
+    lines = len(path.read_text().splitlines())
+    assert lines <= MAX_MODULE_LINES, f"{path.relative_to(REPO)}: {lines} lines; split it"
+
+
+def test_every_module_is_listed_in_the_module_map() -> None:
+    """docs/modules.md names every module, and nothing that is not one."""
+    text = (REPO / "docs" / "modules.md").read_text()
+    listed = {line.split("`")[1] for line in text.splitlines() if line.startswith("- `")}
+    present = {str(p.relative_to(REPO)) for p in _modules()}
+    assert listed == present, (sorted(present - listed), sorted(listed - present))
