@@ -13,6 +13,13 @@ from agents.base import AgentConfig
 from cli.common import (
     USER_ERRORS,
     HelpFormatter,
+    configure_logging,
+    exit_process,
+    fail,
+    new_epoch,
+    stop_on_signals,
+)
+from cli.flags import (
     add_bus_arguments,
     add_config_file,
     add_list_worlds,
@@ -21,12 +28,7 @@ from cli.common import (
     attach_negative_values,
     bus_config_from_args,
     config_from_args,
-    configure_logging,
-    exit_process,
-    fail,
-    new_epoch,
     parse_xy,
-    stop_on_signals,
 )
 from gridmap.fingerprint import map_fingerprint
 from protocol.bus import Bus

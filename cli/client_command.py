@@ -8,7 +8,8 @@ import sys
 from collections.abc import Sequence
 from typing import Final
 
-from cli.common import add_version, configure_logging
+from cli.common import configure_logging
+from cli.flags import add_version
 
 __all__ = ["DEFAULT_CONNECT", "finish_parser", "parse_client_args"]
 

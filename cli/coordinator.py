@@ -26,22 +26,24 @@ from cli.common import (
     USER_ERRORS,
     CliError,
     HelpFormatter,
-    add_bus_arguments,
-    add_config_file,
-    add_list_worlds,
-    add_version,
-    bus_config_from_args,
     check_out_dir,
-    config_from_args,
     configure_logging,
     exit_process,
     fail,
-    flags_given,
     is_map_path,
     is_world_file,
     load_occupancy,
     new_epoch,
     stop_on_signals,
+)
+from cli.flags import (
+    add_bus_arguments,
+    add_config_file,
+    add_list_worlds,
+    add_version,
+    bus_config_from_args,
+    config_from_args,
+    flags_given,
 )
 from coordinator.allocation import ALLOCATORS, make_allocator
 from coordinator.services.exploration import (

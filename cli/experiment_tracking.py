@@ -11,7 +11,8 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-from cli.common import USER_ERRORS, HelpFormatter, add_quick, check_out_dir, fail
+from cli.common import USER_ERRORS, HelpFormatter, check_out_dir, fail
+from cli.flags import add_quick
 from cli.track_solve import add_local_arguments
 from experiments.data import SATA_DATA
 from experiments.errors import ExperimentError

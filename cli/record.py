@@ -15,16 +15,8 @@ from pathlib import Path
 from typing import NoReturn
 
 from cli.client_command import finish_parser, parse_client_args
-from cli.common import (
-    USER_ERRORS,
-    CliError,
-    HelpFormatter,
-    add_bus_arguments,
-    bus_config_from_args,
-    exit_process,
-    fail,
-    stop_on_signals,
-)
+from cli.common import USER_ERRORS, CliError, HelpFormatter, exit_process, fail, stop_on_signals
+from cli.flags import add_bus_arguments, bus_config_from_args
 from coordinator.services.exploration import IterationInfo
 from coordinator.services.summary import FloorCoverage
 from protocol.bus import Bus

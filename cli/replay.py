@@ -9,15 +9,8 @@ from collections.abc import Sequence
 from typing import NoReturn
 
 from cli.client_command import finish_parser, parse_client_args
-from cli.common import (
-    USER_ERRORS,
-    HelpFormatter,
-    add_bus_arguments,
-    bus_config_from_args,
-    exit_process,
-    fail,
-    stop_on_signals,
-)
+from cli.common import USER_ERRORS, HelpFormatter, exit_process, fail, stop_on_signals
+from cli.flags import add_bus_arguments, bus_config_from_args
 from protocol.bus import Bus
 from protocol.errors import ConnectInterruptedError
 from recording import (

@@ -13,15 +13,17 @@ from typing import NoReturn
 from cli.common import (
     USER_ERRORS,
     HelpFormatter,
+    configure_logging,
+    exit_process,
+    fail,
+    stop_on_signals,
+)
+from cli.flags import (
     add_bus_arguments,
     add_config_file,
     add_version,
     bus_config_from_args,
-    configure_logging,
-    exit_process,
-    fail,
     flags_given,
-    stop_on_signals,
 )
 from protocol.bus import Bus
 from protocol.bus_config import BusConfig

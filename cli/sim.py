@@ -21,16 +21,18 @@ from cli.common import (
     CliError,
     HelpFormatter,
     StopSignal,
-    add_config_file,
-    add_list_worlds,
-    add_vehicle_arguments,
-    add_version,
     check_out_dir,
-    config_from_args,
     configure_logging,
     exit_process,
     fail,
     stop_on_signals,
+)
+from cli.flags import (
+    add_config_file,
+    add_list_worlds,
+    add_vehicle_arguments,
+    add_version,
+    config_from_args,
 )
 from coordinator.allocation import ALLOCATORS
 from coordinator.services.exploration import RunResult
