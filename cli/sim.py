@@ -54,6 +54,7 @@ COMMAND_MODULES = ("cli.watchman", "cli.track_solve", "cli.inspection", "cli.tra
 EXPERIMENT_MODULES = (
     "cli.experiment_allocation",
     "cli.experiment_gtsplib",
+    "cli.experiment_teams",
     "cli.experiment_tracking",
     "cli.experiment_watchman",
 )

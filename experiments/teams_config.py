@@ -1,0 +1,187 @@
+"""The team-mode experiment's sweep: its three modes, its settings and one run's spec.
+
+Dewan et al. 2013 §VI, Fig. 5 compares the original (centralized) formulation with agents
+partitioned into teams that plan on their own because "due to breakdown of communication
+[...] the teams are unable to share information related to the map structure". The modes:
+
+* ``centralized``: one IP over the whole fleet on the fused map, an ideal network
+  (``--teams off --comm ideal``);
+* ``teams``: team mode (§IV: Eq. 9-11 and one IP per team on the team's own map), an ideal
+  network: the overhead of planning on the members' maps alone;
+* ``teams-loss``: team mode with links that fail by range and a seeded loss rate
+  (``--comm range:R,loss:P``): what the paper's breakdown of communication costs on top.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+from dataclasses import dataclass, field
+from pathlib import Path
+
+from coordinator.allocation import ALLOCATORS
+from coordinator.teams import TeamError, TeamFormationConfig
+from experiments.allocation_config import parse_counts
+from experiments.errors import ExperimentError
+from sims.comm import CommSpec, CommSpecError
+from sims.scenario import ExploreScenario
+from sims.worlds import elevated_world_names, world_names
+
+__all__ = ["MODES", "RunSpec", "TeamsConfig", "parse_counts"]
+
+#: The compared modes, in the order of every table and plot.
+MODES = ("centralized", "teams", "teams-loss")
+
+
+def _known_world(name: str) -> bool:
+    return name in world_names() or name in elevated_world_names() or Path(name).is_file()
+
+
+@dataclass(frozen=True, slots=True, kw_only=True)
+class TeamsConfig:
+    """The sweep: every world x UGV count x mode x seed ``0..runs-1``.
+
+    Attributes:
+        worlds: built-in world names or map/world files.
+        ugvs: UGV counts (team mode needs two to form more than one team).
+        mavs: MAVs in every run (each in the team of the UGV it follows).
+        runs: seeded start poses per setting; the modes of one seed start alike.
+        modes: names from :data:`MODES`.
+        team_count: the team modes' ``--teams``: ``auto`` (Eq. 11 trigger, the paper's guess
+            of the number of teams) or a fixed number of teams.
+        lossy_comm: the ``teams-loss`` mode's ``--comm`` (range, line of sight, loss).
+        allocator: the allocator of every run (the paper's: ``ip``).
+        furnish: desks added to every world (seeded by the run's seed).
+        max_iterations: iteration cap of every run.
+        report_timeout_s: how long a coordinator waits for a lost report (simulated drives
+            take no wall time, so a short wait changes nothing but the run's wall time).
+        jobs: worker processes (1: run in this process).
+    """
+
+    worlds: tuple[str, ...]
+    ugvs: tuple[int, ...]
+    mavs: int = 0
+    runs: int = 5
+    modes: tuple[str, ...] = MODES
+    team_count: str = "auto"
+    lossy_comm: str = "range:10,loss:0.1"
+    allocator: str = "ip"
+    furnish: int = 0
+    max_iterations: int = 1000
+    report_timeout_s: float = 2.0
+    jobs: int = field(default_factory=lambda: os.cpu_count() or 1)
+
+    def __post_init__(self) -> None:
+        if not self.worlds:
+            raise ExperimentError("give at least one world")
+        unknown = [w for w in self.worlds if not _known_world(w)]
+        if unknown:
+            raise ExperimentError(
+                f"unknown world(s) {unknown}; built-in worlds: "
+                f"{sorted(world_names() + elevated_world_names())} (or a map/world file)"
+            )
+        if not self.ugvs or min(self.ugvs) < 1:
+            raise ExperimentError(f"UGV counts must be >= 1, got {list(self.ugvs)}")
+        bad = [m for m in self.modes if m not in MODES]
+        if bad or not self.modes:
+            raise ExperimentError(
+                f"unknown mode(s) {bad}; choose from {list(MODES)}"
+                if bad
+                else "give at least one mode"
+            )
+        try:
+            formation = TeamFormationConfig.from_option(self.team_count)
+        except TeamError as exc:
+            raise ExperimentError(f"team count: {exc}") from None
+        if formation.mode == "off":
+            raise ExperimentError(
+                "team count 'off' is the centralized mode: give auto or a number of teams"
+            )
+        try:
+            spec = CommSpec.parse(self.lossy_comm)
+        except CommSpecError as exc:
+            raise ExperimentError(f"lossy comm: {exc}") from None
+        if spec.ideal:
+            raise ExperimentError(
+                f"lossy comm {self.lossy_comm!r} drops nothing: give a range and/or a loss, "
+                "e.g. range:10,loss:0.1"
+            )
+        if self.allocator not in ALLOCATORS:
+            raise ExperimentError(
+                f"unknown allocator {self.allocator!r}; choose from {sorted(ALLOCATORS)}"
+            )
+        for name in ("runs", "max_iterations", "jobs"):
+            if getattr(self, name) < 1:
+                raise ExperimentError(f"{name} must be >= 1, got {getattr(self, name)}")
+        for name in ("mavs", "furnish"):
+            if getattr(self, name) < 0:
+                raise ExperimentError(f"{name} must be >= 0, got {getattr(self, name)}")
+        if not (math.isfinite(self.report_timeout_s) and self.report_timeout_s > 0):
+            raise ExperimentError(
+                f"report_timeout_s must be a finite number > 0, got {self.report_timeout_s}"
+            )
+
+    def mode_settings(self, mode: str) -> tuple[str, str]:
+        """``(teams, comm)`` of a mode, as ``tandem-sim explore`` spells them."""
+        if mode == "centralized":
+            return "off", "ideal"
+        if mode == "teams":
+            return self.team_count, "ideal"
+        return self.team_count, str(CommSpec.parse(self.lossy_comm))
+
+    def specs(self) -> list[RunSpec]:
+        """Every run, seed by seed so that the modes of one setting finish together."""
+        out: list[RunSpec] = []
+        for w in self.worlds:
+            for n in self.ugvs:
+                for s in range(self.runs):
+                    for m in self.modes:
+                        teams, comm = self.mode_settings(m)
+                        out.append(
+                            RunSpec(
+                                world=w,
+                                ugvs=n,
+                                mavs=self.mavs,
+                                mode=m,
+                                teams=teams,
+                                comm=comm,
+                                allocator=self.allocator,
+                                seed=s,
+                                furnish=self.furnish,
+                                max_iterations=self.max_iterations,
+                                report_timeout_s=self.report_timeout_s,
+                            )
+                        )
+        return out
+
+
+@dataclass(frozen=True, slots=True, kw_only=True)
+class RunSpec:
+    """One run of the sweep."""
+
+    world: str
+    ugvs: int
+    mavs: int
+    mode: str
+    teams: str
+    comm: str
+    allocator: str = "ip"
+    seed: int = 0
+    furnish: int = 0
+    max_iterations: int = 1000
+    report_timeout_s: float = 2.0
+
+    def scenario(self) -> ExploreScenario:
+        """The fleet's scenario."""
+        return ExploreScenario(
+            world=self.world,
+            ugvs=self.ugvs,
+            mavs=self.mavs,
+            allocator=self.allocator,
+            seed=self.seed,
+            furnish=self.furnish,
+            max_iterations=self.max_iterations,
+            teams=self.teams,
+            comm=self.comm,
+            report_timeout_s=self.report_timeout_s,
+        )
