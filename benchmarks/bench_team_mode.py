@@ -1,0 +1,362 @@
+"""Team mode's planners vs the centralized planner, and team mode's distance overhead (issue 11).
+
+Run: python benchmarks/bench_team_mode.py [--iterations N] [--overhead-only | --time-only].
+
+(a) **Partition + per-team IPs for 40 UGVs + 20 MAVs vs one centralized IP.** A seeded office
+floor of 160 m x 100 m (0.2 m cells; 8 x 5 rooms of 20 m with 2 m doors, desks in the rooms),
+40 UGVs in 6 groups around random places and 20 passive MAVs, MAV i with UGV i. Each agent's
+own map is what an 8 m laser (1 degree rays, stopped by walls and desks) saw from where it
+is and from two earlier places up to 4 m away; desks it saw are DETECTED on its elevated
+layer. The fused map is the join of all agents' maps. Per instance, in the same run:
+
+* centralized: ``TeamPlanner.plan`` (the ``--teams off`` planner) on the fused map with the
+  ``ip`` allocator: one IP over all 60 agents;
+* team mode: ``TeamModePlanner.plan`` (``--teams auto``, split distance 20 m: the default
+  without a comm range) on the same robots, each team on the join of its members' maps.
+
+It prints the medians of the allocator time per iteration (IP build + solve; for team mode
+the sum over teams plus the graph and partition, as one host would run them), their ratio
+(target < 1), the slowest team's IP (what teams running in parallel would wait for), and
+the whole planning step of each.
+
+(b) **Distance overhead of team mode with comm loss vs centralized (Dewan et al. 2013
+Fig. 5(a)) on three maps.** Whole explorations (:func:`experiments.teams.run_experiment`) of
+``--overhead-ugvs`` UGVs per map and seed, in the three modes of ``tandem-sim experiment
+teams``; prints each mode's total distance and the per-map ratios to centralized.
+"""
+
+from __future__ import annotations
+
+import argparse
+import statistics
+import time
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import numpy as np
+import numpy.typing as npt
+
+from coordinator.allocation import Allocation, AllocationProblem, Allocator, make_allocator
+from coordinator.exploration import ExplorationConfig
+from coordinator.iteration_plan import RobotState
+from coordinator.team_config import TeamConfig
+from coordinator.team_mode import TeamModePlanner
+from coordinator.team_planning import TeamPlanner
+from coordinator.team_problem import MavStatus
+from coordinator.teams import TeamFormationConfig
+from protocol.grid import FREE, OCCUPIED, UNKNOWN, GridGeometry
+from protocol.messages.mapping import DETECTED
+
+RESOLUTION_M = 0.2
+WIDTH_M, HEIGHT_M = 160.0, 100.0
+GEOMETRY = GridGeometry(
+    width=round(WIDTH_M / RESOLUTION_M), height=round(HEIGHT_M / RESOLUTION_M),
+    resolution_m=RESOLUTION_M,
+)  # fmt: skip
+N_UGV, N_MAV, N_GROUPS = 40, 20, 6
+ROOM_M, DOOR_M = 20.0, 2.0
+LASER_M = 8.0
+
+Grid = npt.NDArray[np.int8]
+BoolGrid = npt.NDArray[np.bool_]
+
+
+def _office(rng: np.random.Generator) -> tuple[BoolGrid, BoolGrid]:
+    """(walls, desks): rooms of ``ROOM_M`` with a door in every wall, desks in the rooms."""
+    h, w = GEOMETRY.height, GEOMETRY.width
+    room, door = round(ROOM_M / RESOLUTION_M), round(DOOR_M / RESOLUTION_M)
+    walls = np.zeros((h, w), dtype=bool)
+    walls[[0, -1], :] = True
+    walls[:, [0, -1]] = True
+    for iy in range(room, h - 1, room):
+        walls[iy, :] = True
+        for x0 in range(0, w - 1, room):  # one door per room side
+            gap = x0 + int(rng.integers(door, room - 2 * door))
+            walls[iy, gap : gap + door] = False
+    for ix in range(room, w - 1, room):
+        walls[:, ix] = True
+        for y0 in range(0, h - 1, room):
+            gap = y0 + int(rng.integers(door, room - 2 * door))
+            walls[gap : gap + door, ix] = False
+    desks = np.zeros((h, w), dtype=bool)
+    dw, dh = round(1.2 / RESOLUTION_M), round(0.6 / RESOLUTION_M)
+    for y0 in range(0, h - room + 1, room):
+        for x0 in range(0, w - room + 1, room):
+            for _ in range(3):
+                x = x0 + int(rng.integers(8, room - 8 - dw))
+                y = y0 + int(rng.integers(8, room - 8 - dh))
+                desks[y : y + dh, x : x + dw] = True
+    return walls, desks
+
+
+def _free_cell(
+    rng: np.random.Generator, blocked: BoolGrid, centre_m: tuple[float, float], sigma_m: float
+) -> tuple[float, float]:
+    """A position drawn around ``centre_m`` whose cell and 3x3 neighbours are free."""
+    while True:
+        x, y = rng.normal(centre_m, sigma_m)
+        ix, iy = GEOMETRY.world_to_cell(float(x), float(y))
+        inside = 2 <= ix < GEOMETRY.width - 2 and 2 <= iy < GEOMETRY.height - 2
+        if inside and not blocked[iy - 2 : iy + 3, ix - 2 : ix + 3].any():
+            return GEOMETRY.cell_to_world(ix, iy)
+
+
+def _scan(
+    blocked: BoolGrid, desks: BoolGrid, xy: tuple[float, float], floor: Grid, elevated: Grid
+) -> None:
+    """Mark what a laser at ``xy`` sees into an agent's ``floor`` and ``elevated`` layers."""
+    angles = np.deg2rad(np.arange(360.0))
+    steps = np.arange(0.0, LASER_M, RESOLUTION_M / 2)
+    xs = xy[0] + np.cos(angles)[:, None] * steps[None, :]
+    ys = xy[1] + np.sin(angles)[:, None] * steps[None, :]
+    ix = np.clip(((xs - GEOMETRY.origin_x_m) / RESOLUTION_M).astype(int), 0, GEOMETRY.width - 1)
+    iy = np.clip(((ys - GEOMETRY.origin_y_m) / RESOLUTION_M).astype(int), 0, GEOMETRY.height - 1)
+    hit = blocked[iy, ix]
+    # A ray sees up to and including its first blocked cell.
+    first = np.where(hit.any(axis=1), hit.argmax(axis=1), steps.size - 1)
+    seen = np.arange(steps.size)[None, :] <= first[:, None]
+    sx, sy = ix[seen], iy[seen]
+    wall = blocked[sy, sx]
+    floor[sy[~wall], sx[~wall]] = np.maximum(floor[sy[~wall], sx[~wall]], FREE)
+    floor[sy[wall], sx[wall]] = OCCUPIED
+    desk = desks[sy, sx]
+    elevated[sy[~desk], sx[~desk]] = np.maximum(elevated[sy[~desk], sx[~desk]], FREE)
+    elevated[sy[desk], sx[desk]] = DETECTED
+
+
+class _Maps:
+    """Each agent's own layers; ``joined`` is the coordinator's per-sender join (the max)."""
+
+    def __init__(self, own: dict[str, tuple[Grid, Grid]]) -> None:
+        self.own = own
+
+    def joined(self, members: Sequence[str]) -> tuple[Grid, Grid]:
+        shape = (GEOMETRY.height, GEOMETRY.width)
+        floor = np.full(shape, UNKNOWN, dtype=np.int8)
+        elevated = np.full(shape, UNKNOWN, dtype=np.int8)
+        for m in members:
+            np.maximum(floor, self.own[m][0], out=floor)
+            np.maximum(elevated, self.own[m][1], out=elevated)
+        return floor, elevated
+
+
+def _instance(
+    seed: int,
+) -> tuple[list[RobotState], dict[str, MavStatus], _Maps]:
+    """Robots, MAV states and every agent's own map of one seeded instance."""
+    rng = np.random.default_rng(seed)
+    walls, desks = _office(rng)
+    blocked = walls | desks
+    margin = 10.0
+    groups = [
+        (
+            float(rng.uniform(margin, WIDTH_M - margin)),
+            float(rng.uniform(margin, HEIGHT_M - margin)),
+        )
+        for _ in range(N_GROUPS)
+    ]
+    robots: list[RobotState] = []
+    own: dict[str, tuple[Grid, Grid]] = {}
+    shape = (GEOMETRY.height, GEOMETRY.width)
+    for i in range(N_UGV):
+        xy = _free_cell(rng, blocked, groups[i % N_GROUPS], 4.0)
+        floor = np.full(shape, UNKNOWN, dtype=np.int8)
+        elevated = np.full(shape, UNKNOWN, dtype=np.int8)
+        for place in (xy, _free_cell(rng, blocked, xy, 2.0), _free_cell(rng, blocked, xy, 2.0)):
+            _scan(blocked, desks, place, floor, elevated)
+        agent = f"ugv{i + 1}"
+        robots.append(RobotState(agent_id=agent, kind="ugv", x_m=xy[0], y_m=xy[1]))
+        own[agent] = (floor, elevated)
+    mavs: dict[str, MavStatus] = {}
+    for i in range(N_MAV):
+        ugv = robots[i]
+        floor = np.full(shape, UNKNOWN, dtype=np.int8)
+        elevated = np.full(shape, UNKNOWN, dtype=np.int8)
+        _scan(blocked, desks, (ugv.x_m, ugv.y_m), floor, elevated)
+        agent = f"mav{i + 1}"
+        robots.append(RobotState(agent_id=agent, kind="mav", x_m=ugv.x_m, y_m=ugv.y_m))
+        own[agent] = (floor, elevated)
+        mavs[agent] = MavStatus(state="passive", follows=ugv.agent_id)
+    return robots, mavs, _Maps(own)
+
+
+class _Recording:
+    """An allocator that keeps the IP time (build + solve) of every call: one per team."""
+
+    def __init__(self, inner: Allocator) -> None:
+        self.inner = inner
+        self.uses_utility = getattr(inner, "uses_utility", True)
+        self.name = getattr(inner, "name", "recording")
+        self.times_s: list[float] = []
+
+    def allocate(self, problem: AllocationProblem) -> Allocation:
+        out = self.inner.allocate(problem)
+        self.times_s.append(out.build_time_s + out.solve_time_s)
+        return out
+
+
+def _median_ms(values: Sequence[float]) -> float:
+    return 1000.0 * statistics.median(values)
+
+
+@dataclass(frozen=True, slots=True)
+class _Timed:
+    """One planner's plan of one instance: IP time, team formation time, whole step."""
+
+    ip_s: float
+    teams_s: float
+    plan_s: float
+    slowest_ip_s: float
+    k: int
+    goals: int
+
+
+def _time_central(
+    central: TeamPlanner, robots: list[RobotState], mavs: dict[str, MavStatus], maps: _Maps
+) -> _Timed:
+    floor, elevated = maps.joined(sorted(maps.own))
+    allocator = make_allocator("ip")
+    t0 = time.perf_counter()
+    plan = central.plan(floor, elevated, robots, allocator=allocator, mavs=mavs)
+    wall = time.perf_counter() - t0
+    ip = plan.allocation.build_time_s + plan.allocation.solve_time_s
+    return _Timed(ip, 0.0, wall, ip, 1, len(plan.problem.goals))
+
+
+def _time_teams(
+    teamed: TeamModePlanner, robots: list[RobotState], mavs: dict[str, MavStatus], maps: _Maps
+) -> _Timed:
+    floor, elevated = maps.joined(sorted(maps.own))
+    recording = _Recording(make_allocator("ip"))
+    t0 = time.perf_counter()
+    plan = teamed.plan(floor, elevated, robots, allocator=recording, mavs=mavs)
+    wall = time.perf_counter() - t0
+    k = teamed.assignment.k if teamed.assignment is not None else 1
+    return _Timed(
+        plan.allocation.build_time_s + plan.allocation.solve_time_s,
+        plan.timings_s["teams"],
+        wall,
+        max(recording.times_s, default=0.0),
+        k,
+        len(plan.problem.goals),
+    )
+
+
+def bench_allocation_time(iterations: int) -> None:
+    """(a): the planners on ``iterations`` seeded instances, alternating which goes first."""
+    config, team = ExplorationConfig(), TeamConfig()
+    central = TeamPlanner(GEOMETRY, config, team)
+    formation = TeamFormationConfig(mode="auto")
+    teamed: TeamModePlanner | None = None
+    cs: list[_Timed] = []
+    ts: list[_Timed] = []
+    print(
+        f"(a) {N_UGV} UGVs + {N_MAV} MAVs on a {WIDTH_M:.0f} m x {HEIGHT_M:.0f} m office "
+        f"({GEOMETRY.width} x {GEOMETRY.height} cells), {iterations} instances + 1 warm-up"
+    )
+    for k in range(iterations + 1):
+        robots, mavs, maps = _instance(k)
+        # One planner of each kind for all instances, as in a run (their grids persist);
+        # the team-mode planner's member maps are this instance's.
+        if teamed is None:
+            teamed = TeamModePlanner(GEOMETRY, config, team, formation, maps)
+        teamed.maps = maps
+        if k % 2:
+            c = _time_central(central, robots, mavs, maps)
+            t = _time_teams(teamed, robots, mavs, maps)
+        else:
+            t = _time_teams(teamed, robots, mavs, maps)
+            c = _time_central(central, robots, mavs, maps)
+        if k == 0:
+            continue  # warm-up: first grids, imports, HiGHS start
+        cs.append(c)
+        ts.append(t)
+        print(
+            f"  instance {k}: centralized IP {1000 * c.ip_s:8.1f} ms ({c.goals} goals) | "
+            f"{t.k} teams: graph+partition {1000 * t.teams_s:6.1f} ms + IPs "
+            f"{1000 * t.ip_s:7.1f} ms ({t.goals} goals)"
+        )
+    central_ms = _median_ms([c.ip_s for c in cs])
+    teams_ms = _median_ms([t.ip_s + t.teams_s for t in ts])
+    c_plan, t_plan = _median_ms([c.plan_s for c in cs]), _median_ms([t.plan_s for t in ts])
+    print(f"  teams per instance: {[t.k for t in ts]}")
+    lines = (
+        ("centralized IP (build + solve)", central_ms),
+        ("team mode: graph + partition", _median_ms([t.teams_s for t in ts])),
+        ("team mode: per-team IPs, one after another", _median_ms([t.ip_s for t in ts])),
+        ("team mode: slowest team's IP (in parallel)", _median_ms([t.slowest_ip_s for t in ts])),
+    )
+    for what, ms in lines:
+        print(f"  median {what:44s} {ms:9.1f} ms")
+    ratio = teams_ms / central_ms
+    ips = _median_ms([t.ip_s for t in ts]) / central_ms
+    slowest = _median_ms([t.slowest_ip_s for t in ts]) / central_ms
+    print(f"  RATIO partition + per-team IPs / centralized IP = {ratio:.3f} (target < 1)")
+    print(f"  ratio per-team IPs alone / centralized IP      = {ips:.3f}")
+    print(f"  ratio slowest team's IP / centralized IP       = {slowest:.3f}")
+    print(
+        f"  whole planning step: centralized {c_plan:.0f} ms, team mode {t_plan:.0f} ms, "
+        f"ratio {t_plan / c_plan:.3f}"
+    )  # fmt: skip
+
+
+def bench_overhead(
+    worlds: Sequence[str], ugvs: int, seeds: int, lossy_comm: str, jobs: int
+) -> None:
+    """(b): whole explorations in the three modes, per map; ratios to centralized."""
+    from experiments.teams import run_experiment
+    from experiments.teams_config import TeamsConfig
+    from experiments.teams_summary import compare
+
+    cfg = TeamsConfig(
+        worlds=tuple(worlds), ugvs=(ugvs,), runs=seeds, lossy_comm=lossy_comm, jobs=jobs
+    )
+    print(
+        f"(b) distance overhead vs centralized, {ugvs} UGVs, ip, seeds 0..{seeds - 1}, "
+        f"teams-loss comm {lossy_comm}, {jobs} worker process(es)"
+    )
+    rows = [o.row for o in run_experiment(cfg)]
+    for row in rows:
+        state = "completed" if row.completed else row.stopped
+        print(
+            f"  {row.world:20s} seed {row.seed} {row.mode:12s} {row.total_distance_m:8.1f} m "
+            f"{row.iterations:4d} it, teams max {row.team_count_max}, dropped "
+            f"{row.messages_dropped}, {state} ({row.wall_time_s:.0f} s)"
+        )
+    for t in compare(rows):
+        print(
+            f"  {t['world']:20s} centralized {t['centralized_m']:7.1f} m | teams "
+            f"{t['teams_m']:7.1f} m, ratio {t['teams_distance_ratio']:.3f} | teams-loss "
+            f"{t['teams-loss_m']:7.1f} m, RATIO {t['teams-loss_distance_ratio']:.3f}"
+        )
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(
+        description=__doc__.splitlines()[0] if __doc__ else None,
+        formatter_class=argparse.ArgumentDefaultsHelpFormatter,
+    )
+    parser.add_argument("--iterations", type=int, default=7, help="(a): instances timed")
+    parser.add_argument(
+        "--worlds",
+        default="corridor,loop_with_corridor,room_with_corner",
+        help="(b): the three maps",
+    )
+    parser.add_argument("--overhead-ugvs", type=int, default=4, help="(b): UGVs per run")
+    parser.add_argument("--seeds", type=int, default=1, help="(b): seeded starts per map")
+    parser.add_argument("--lossy-comm", default="range:10,loss:0.1", help="(b): teams-loss comm")
+    parser.add_argument("--jobs", type=int, default=2, help="(b): worker processes")
+    which = parser.add_mutually_exclusive_group()
+    which.add_argument("--time-only", action="store_true", help="only (a)")
+    which.add_argument("--overhead-only", action="store_true", help="only (b)")
+    args = parser.parse_args()
+    if not args.overhead_only:
+        bench_allocation_time(args.iterations)
+    if not args.time_only:
+        bench_overhead(
+            args.worlds.split(","), args.overhead_ugvs, args.seeds, args.lossy_comm, args.jobs
+        )
+
+
+if __name__ == "__main__":
+    main()
