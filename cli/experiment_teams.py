@@ -71,6 +71,13 @@ def register(subparsers: argparse._SubParsersAction[argparse.ArgumentParser]) ->
         default="range:10,loss:0.1",
         help="the teams-loss mode's --comm: range:R[,los][,loss:P]",
     )
+    p.add_argument(
+        "--team-split-m",
+        type=float,
+        default=None,
+        help="auto's split distance [m] in both team modes (default: the comm range, "
+        "20 m on an ideal network, as tandem-sim explore)",
+    )
     p.add_argument("--allocator", default="ip", help="the allocator of every run")
     p.add_argument("--furnish", type=int, default=0, help="desks added to every world (seeded)")
     p.add_argument("--max-iterations", type=int, default=1000, help="iteration cap per run")
@@ -112,6 +119,7 @@ def config_from_args(args: argparse.Namespace) -> TeamsConfig:
         modes=_names(args.modes, "mode"),
         team_count=args.team_count,
         lossy_comm=args.lossy_comm,
+        team_split_m=args.team_split_m,
         allocator=args.allocator,
         furnish=args.furnish,
         max_iterations=args.max_iterations,

@@ -10,6 +10,12 @@ partitioned into teams that plan on their own because "due to breakdown of commu
   network: the overhead of planning on the members' maps alone;
 * ``teams-loss``: team mode with links that fail by range and a seeded loss rate
   (``--comm range:R,loss:P``): what the paper's breakdown of communication costs on top.
+  As in ``tandem-sim explore``, ``auto`` then splits UGVs farther apart than R (20 m on
+  an ideal network) unless ``team_split_m`` gives one split for both team modes.
+
+``centralized`` and ``teams`` runs are reproducible by their seed; ``teams-loss`` runs were
+not (the same seed drove 185-236 m in four runs of the corridor with 4 UGVs on a loaded
+machine): average them over seeds rather than compare single runs.
 """
 
 from __future__ import annotations
@@ -50,6 +56,10 @@ class TeamsConfig:
         team_count: the team modes' ``--teams``: ``auto`` (Eq. 11 trigger, the paper's guess
             of the number of teams) or a fixed number of teams.
         lossy_comm: the ``teams-loss`` mode's ``--comm`` (range, line of sight, loss).
+        team_split_m: UGVs farther apart than this are guessed to be in different teams
+            (``auto``); None: as ``tandem-sim explore``, the comm range (so ``teams-loss``
+            splits at its range) or 20 m on an ideal network. Give one value to compare the
+            two team modes at the same split.
         allocator: the allocator of every run (the paper's: ``ip``).
         furnish: desks added to every world (seeded by the run's seed).
         max_iterations: iteration cap of every run.
@@ -65,6 +75,7 @@ class TeamsConfig:
     modes: tuple[str, ...] = MODES
     team_count: str = "auto"
     lossy_comm: str = "range:10,loss:0.1"
+    team_split_m: float | None = None
     allocator: str = "ip"
     furnish: int = 0
     max_iterations: int = 1000
@@ -116,6 +127,9 @@ class TeamsConfig:
         for name in ("mavs", "furnish"):
             if getattr(self, name) < 0:
                 raise ExperimentError(f"{name} must be >= 0, got {getattr(self, name)}")
+        split = self.team_split_m
+        if split is not None and not (math.isfinite(split) and split > 0):
+            raise ExperimentError(f"team_split_m must be a finite number > 0, got {split}")
         if not (math.isfinite(self.report_timeout_s) and self.report_timeout_s > 0):
             raise ExperimentError(
                 f"report_timeout_s must be a finite number > 0, got {self.report_timeout_s}"
@@ -145,6 +159,7 @@ class TeamsConfig:
                                 mode=m,
                                 teams=teams,
                                 comm=comm,
+                                team_split_m=self.team_split_m,
                                 allocator=self.allocator,
                                 seed=s,
                                 furnish=self.furnish,
@@ -165,6 +180,7 @@ class RunSpec:
     mode: str
     teams: str
     comm: str
+    team_split_m: float | None = None
     allocator: str = "ip"
     seed: int = 0
     furnish: int = 0
@@ -183,5 +199,6 @@ class RunSpec:
             max_iterations=self.max_iterations,
             teams=self.teams,
             comm=self.comm,
+            team_split_m=self.team_split_m,
             report_timeout_s=self.report_timeout_s,
         )

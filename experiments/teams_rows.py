@@ -18,6 +18,7 @@ class Setting(TypedDict):
     mode: str
     teams: str
     comm: str
+    team_split_m: float
     seed: int
 
 
@@ -43,6 +44,7 @@ class RunRow:
     mode: str
     teams: str
     comm: str
+    team_split_m: float
     seed: int
     completed: bool
     iterations: int
@@ -75,6 +77,7 @@ class IterationRow:
     mode: str
     teams: str
     comm: str
+    team_split_m: float
     seed: int
     iteration: int
     team_count: int

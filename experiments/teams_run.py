@@ -9,8 +9,10 @@ from collections.abc import Sequence
 from pathlib import Path
 
 from coordinator.services.run_result import IterationInfo, RunResult
+from coordinator.teams import TeamFormationConfig
 from experiments.teams_config import RunSpec
 from experiments.teams_rows import IterationRow, RunOutcome, RunRow, Setting
+from sims.comm import CommSpec
 from sims.explore import ExploreRun, scenario_truth
 from sims.fleet import run_in_process
 
@@ -46,8 +48,17 @@ def _setting(spec: RunSpec) -> Setting:
         mode=spec.mode,
         teams=spec.teams,
         comm=spec.comm,
+        team_split_m=_split_m(spec),
         seed=spec.seed,
     )
+
+
+def _split_m(spec: RunSpec) -> float:
+    """The split distance ``auto`` uses in this run (the scenario's rule for None)."""
+    if spec.team_split_m is not None:
+        return spec.team_split_m
+    range_m = CommSpec.parse(spec.comm).range_m
+    return range_m if range_m is not None else TeamFormationConfig().split_distance_m
 
 
 def _describe(exc: BaseException) -> str:

@@ -99,6 +99,7 @@ def plot_time_per_iteration(iterations: Sequence[IterationRow], path: Path) -> P
                 xs, [max(i.allocation_time_s, 1e-6) for i in sel], s=9, alpha=0.5,
                 color=_colour(mode, k), label=mode,
             )  # fmt: skip
+        ax.set_xticks(sorted({i.team_count for i in iterations if i.world == world}))
         ax.set_yscale("log")
         ax.set_title(world)
         ax.set_xlabel("teams in the iteration")

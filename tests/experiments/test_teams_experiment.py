@@ -42,10 +42,10 @@ def test_runs_csv_has_the_fields_and_one_row_per_mode(out: Path) -> None:
     assert list(rows[0]) == [f.name for f in dataclasses.fields(RunRow)]
     assert [r["mode"] for r in rows] == list(MODES)
     assert all(r["completed"] == "True" and r["stopped"] == "" for r in rows)
-    settings = {r["mode"]: (r["teams"], r["comm"]) for r in rows}
-    assert settings["centralized"] == ("off", "ideal")
-    assert settings["teams"] == ("auto", "ideal")
-    assert settings["teams-loss"] == ("auto", "range:10.0,loss:0.1")
+    settings = {r["mode"]: (r["teams"], r["comm"], r["team_split_m"]) for r in rows}
+    assert settings["centralized"] == ("off", "ideal", "20.0")
+    assert settings["teams"] == ("auto", "ideal", "20.0")
+    assert settings["teams-loss"] == ("auto", "range:10.0,loss:0.1", "10.0")
 
 
 def test_iterations_csv_matches_runs(out: Path) -> None:
@@ -125,6 +125,7 @@ def test_ideal_lossy_comm_is_refused() -> None:
         (["--team-count", "many"], "team count: teams must be 'off', 'auto' or a number"),
         (["--lossy-comm", "speed:3"], "lossy comm:"),
         (["--lossy-comm", "ideal"], "drops nothing"),
+        (["--team-split-m", "-1"], "team_split_m must be a finite number > 0, got -1.0"),
         (["--report-timeout-s", "0"], "report_timeout_s must be a finite number > 0"),
         (["--allocator", "magic"], "unknown allocator 'magic'"),
         (["--worlds", "atlantis"], "unknown world(s) ['atlantis']"),
