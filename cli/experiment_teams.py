@@ -75,8 +75,8 @@ def register(subparsers: argparse._SubParsersAction[argparse.ArgumentParser]) ->
         "--team-split-m",
         type=float,
         default=None,
-        help="auto's split distance [m] in both team modes (default: the comm range, "
-        "20 m on an ideal network, as tandem-sim explore)",
+        help="auto's split distance [m] in both team modes; None: the comm range, or "
+        "20 m on an ideal network (as tandem-sim explore)",
     )
     p.add_argument("--allocator", default="ip", help="the allocator of every run")
     p.add_argument("--furnish", type=int, default=0, help="desks added to every world (seeded)")
