@@ -17,7 +17,8 @@ import argparse
 import os
 from pathlib import Path
 
-from cli.common import USER_ERRORS, HelpFormatter, add_quick, check_out_dir, fail
+from cli.common import USER_ERRORS, HelpFormatter, check_out_dir, fail
+from cli.flags import add_quick
 from coordinator.errors import CoordinatorError
 from experiments.errors import ExperimentError
 from experiments.plots.teams import plot_distance, plot_time, plot_time_per_iteration
