@@ -122,10 +122,19 @@ def _close_pairs(problem: AllocationProblem, goal_for_mav: BoolArray) -> IntArra
     if problem.min_separation_m <= 0 or n < 2:
         return np.zeros((0, 2), dtype=np.intp)
     if problem.goal_distances_m is None:
+        # Candidates from a k-d tree (thousands of goals on a building map: an n x n
+        # distance matrix took most of an iteration), decided by the same norm as before.
+        from scipy.spatial import cKDTree  # here: most runs never need it (import time)
+
         xy = np.array([g.xy_m for g in problem.goals], dtype=np.float64)
-        dist = np.linalg.norm(xy[:, None, :] - xy[None, :, :], axis=2)
-    else:
-        dist = problem.goal_distances_m
+        reach = problem.min_separation_m * (1 + 1e-9)  # a superset: the tree's own rounding
+        near = cKDTree(xy).query_pairs(reach, output_type="ndarray")
+        a, b = near[:, 0].astype(np.intp), near[:, 1].astype(np.intp)
+        dist = np.linalg.norm(xy[a] - xy[b], axis=1)
+        keep = (goal_for_mav[a] == goal_for_mav[b]) & (dist < problem.min_separation_m)
+        pairs = np.stack([a[keep], b[keep]], axis=1)
+        return pairs[np.lexsort((pairs[:, 1], pairs[:, 0]))].astype(np.intp)
+    dist = problem.goal_distances_m
     same_layer = goal_for_mav[:, None] == goal_for_mav[None, :]
     a, b = np.nonzero(np.triu(same_layer & (dist < problem.min_separation_m), k=1))
     return np.stack([a, b], axis=1).astype(np.intp)

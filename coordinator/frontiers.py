@@ -274,14 +274,15 @@ def _goals(
     if ix.size == 0:
         return ()
     gap = np.full(ix.size, np.inf)
-    goals: list[tuple[int, int]] = []
+    goals: dict[tuple[int, int], None] = {}  # insertion-ordered, without repeats
     pick = 0
     while True:
-        goal = (int(near_x[pick]), int(near_y[pick]))
-        if goal not in goals:
-            goals.append(goal)
-        gap = np.minimum(gap, res * np.hypot(ix - ix[pick], iy - iy[pick]))
-        far = np.flatnonzero(gap >= spacing_m)
+        goals.setdefault((int(near_x[pick]), int(near_y[pick])))
+        # Cells up to the pick were passed over for good (a gap only shrinks): the next
+        # sample is the first later cell still at least the spacing from every sample.
+        rest = slice(pick + 1, None)
+        gap[rest] = np.minimum(gap[rest], res * np.hypot(ix[rest] - ix[pick], iy[rest] - iy[pick]))
+        far = np.flatnonzero(gap[rest] >= spacing_m)
         if far.size == 0:
             return tuple(goals)
-        pick = int(far[0])
+        pick += 1 + int(far[0])

@@ -130,7 +130,7 @@ class CoarsePlanner:
         Each is the length of a valid fine path, so never below the exact distance.
         """
         start = fields.starts[start_index]
-        paths = [fields.node_path(start_index, goal) for goal in goals]
+        paths = fields.node_paths(start_index, goals)
         if start is None:
             return np.full(len(goals), np.inf)
         reachable = [i for i, p in enumerate(paths) if p is not None]

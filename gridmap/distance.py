@@ -80,25 +80,36 @@ class DistanceFields:
 
     def node_path(self, start: int, goal: tuple[int, int]) -> list[int] | None:
         """Coarse nodes from start number ``start`` to ``goal``; None when unreachable."""
-        costs, best = self._best([goal])
-        if not np.isfinite(costs[start, 0]):
-            return None
-        node = int(best[start, 0])
+        return self.node_paths(start, [goal])[0]
+
+    def node_paths(self, start: int, goals: Sequence[tuple[int, int]]) -> list[list[int] | None]:
+        """Coarse nodes from start number ``start`` to each goal (None: unreachable), the
+        goals' costs measured for that start alone."""
+        costs, best = self._best(goals, rows=(start,))
         n = self.coarse.nodes
-        chain: list[int] = []
-        while node < n:  # the virtual source of this start has id n + start
-            chain.append(node)
-            node = int(self.predecessors[start, node])
-            if node == _NO_PREDECESSOR:  # pragma: no cover - finite distance implies a chain
-                raise PlanningError(f"broken predecessor chain to {goal}")
-        return chain[::-1]
+        predecessors = self.predecessors[start]
+        result: list[list[int] | None] = []
+        for i, goal in enumerate(goals):
+            if not np.isfinite(costs[start, i]):
+                result.append(None)
+                continue
+            node = int(best[start, i])
+            chain: list[int] = []
+            while node < n:  # the virtual source of this start has id n + start
+                chain.append(node)
+                node = int(predecessors[node])
+                if node == _NO_PREDECESSOR:  # pragma: no cover - finite distance: a chain
+                    raise PlanningError(f"broken predecessor chain to {goal}")
+            result.append(chain[::-1])
+        return result
 
     # -- helpers --------------------------------------------------------------------------
 
     def _best(
-        self, goals: Sequence[tuple[int, int]]
+        self, goals: Sequence[tuple[int, int]], rows: Sequence[int] | None = None
     ) -> tuple[npt.NDArray[np.float64], npt.NDArray[np.int64]]:
-        """Costs and, per start and goal, the node the goal is reached from (-1: none)."""
+        """Costs and, per start and goal, the node the goal is reached from (-1: none);
+        only for the start numbers ``rows`` if given (the other rows stay ``inf`` / -1)."""
         coarse = self.coarse
         count = len(goals)
         costs = np.full((len(self.starts), count), np.inf)
@@ -119,7 +130,7 @@ class DistanceFields:
             coarse.thick[safe],
         )
         leg[~present] = np.inf
-        for row in range(len(self.starts)):
+        for row in range(len(self.starts)) if rows is None else rows:
             total = self.distances[row][safe] + leg
             pick = np.argmin(total, axis=1)
             costs[row] = total[np.arange(count), pick]

@@ -88,14 +88,18 @@ def path_blocked(
         raise PlanningError("path_xy must be an (n, 2) array of finite coordinates")
     if len(pts) < 2:
         return False
-    occupied = grid == OCCUPIED
     first = _cells_along(pts[:2], geometry)
     rest = _cells_along(pts[1:], geometry)
     if first is None or rest is None:
         return True
-    if bool(occupied[first[:, 1], first[:, 0]].any()):
-        return True
     reach = math.floor(radius_m / geometry.resolution_m)
+    # Only the cells within reach of the polyline are read: test those, not the whole grid.
+    along = np.concatenate([first, rest])
+    x0, y0 = np.maximum(along.min(axis=0) - reach, 0)
+    x1, y1 = along.max(axis=0) + reach + 1
+    occupied = grid[y0:y1, x0:x1] == OCCUPIED  # cell (ix, iy) is [iy - y0, ix - x0]
+    if bool(occupied[first[:, 1] - y0, first[:, 0] - x0].any()):
+        return True
     offsets = [
         (dx, dy)
         for dy in range(-reach, reach + 1)
@@ -106,7 +110,7 @@ def path_blocked(
         ix = rest[:, 0] + dx
         iy = rest[:, 1] + dy
         on = (ix >= 0) & (ix < geometry.width) & (iy >= 0) & (iy < geometry.height)
-        if bool(occupied[iy[on], ix[on]].any()):
+        if bool(occupied[iy[on] - y0, ix[on] - x0].any()):
             return True
     return False
 

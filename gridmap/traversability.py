@@ -23,7 +23,7 @@ from protocol.grid import FREE, OCCUPIED, GridGeometry
 __all__ = ["Traversability", "cover", "disc_rectangles", "inflate"]
 
 #: Side of the square tiles (cells) whose changes mark a window for recomputation.
-_TILE_CELLS = 32
+_TILE_CELLS = 8
 
 
 def disc_rectangles(radius_m: float, resolution_m: float) -> list[tuple[int, int]]:
