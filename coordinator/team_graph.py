@@ -119,21 +119,39 @@ def ugv_visibility(
     return seen
 
 
-def planner_path_lengths(planner: CoarsePlanner, positions_m: npt.ArrayLike) -> FloatArray:
+def planner_path_lengths(
+    planner: CoarsePlanner, positions_m: npt.ArrayLike, *, needed: BoolArray | None = None
+) -> FloatArray:
     """``p_ij`` of Eq. 10 from a :class:`~gridmap.coarse_planner.CoarsePlanner` (metres).
 
     The planner must already hold the current map (``planner.update(cells)``). Each UGV starts
     from the passable cell nearest its position; ``inf`` where no path exists. One Dijkstra
-    call for all UGVs.
+    call for all the UGVs asked about.
+
+    Args:
+        planner: the planner on the map the UGVs move on.
+        positions_m: ``(n, 2)`` UGV positions.
+        needed: ``(n, n)`` bool, the pairs whose length is asked (Eq. 10 needs only the pairs
+            that do not see each other); None for every pair. Only UGVs in a needed pair are
+            Dijkstra sources (each source's field is its own, so a needed pair's length is
+            what the full matrix holds); pairs not needed are NaN (not computed), the
+            diagonal 0.
     """
     xy = _positions(positions_m)
-    starts = [planner.start_cell(float(x), float(y)) for x, y in xy]
-    lengths = np.full((len(starts), len(starts)), np.inf)
-    have = [i for i, s in enumerate(starts) if s is not None]
+    n = len(xy)
+    if needed is not None and needed.shape != (n, n):
+        raise TeamError(f"needed must have shape {(n, n)}, got {needed.shape}")
+    ask = np.ones((n, n), dtype=bool) if needed is None else needed.astype(bool)
+    involved = [i for i in range(n) if bool(ask[i].any() or ask[:, i].any())]
+    starts = {i: planner.start_cell(float(xy[i, 0]), float(xy[i, 1])) for i in involved}
+    lengths = np.full((n, n), np.inf)
+    have = [i for i in involved if starts[i] is not None]
+    cells = [c for c in (starts[i] for i in have) if c is not None]
     if have:
-        fields = planner.distances([starts[i] for i in have])
-        goals = [s for s in starts if s is not None]
-        lengths[np.ix_(have, have)] = fields.costs(goals)
+        fields = planner.distances(cells)
+        lengths[np.ix_(have, have)] = fields.costs(cells)
+    if needed is not None:
+        lengths[~ask] = np.nan
     np.fill_diagonal(lengths, 0.0)
     return lengths
 

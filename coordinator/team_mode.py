@@ -128,19 +128,34 @@ class TeamModePlanner:
         """The grid cell a robot stands on (clamped onto the grid)."""
         return robot_cell(self.geometry, robot)
 
+    def prepare_paths(self, floor: Grid) -> CoarsePlanner:
+        """The fused floor's path planner (Eq. 10's path lengths), brought up to this map.
+
+        The planner is kept between iterations and updated where the map changed, so a run
+        pays for the cells its vehicles mapped since the last iteration; :meth:`graph` calls
+        this, and a caller may call it earlier to keep the map's bookkeeping apart.
+        """
+        if self._paths is None:
+            self._paths = CoarsePlanner(
+                self.geometry, self.config.robot_radius_m, self.config.planning_cell_m
+            )
+        self._paths.update(floor)
+        return self._paths
+
     def graph(self, floor: Grid, ugvs: Sequence[RobotState]) -> UgvGraph:
-        """Eq. 9–10 on the fused floor: sight through its walls, else the UGV path length."""
+        """Eq. 9–10 on the fused floor: sight through its walls, else the UGV path length.
+
+        Path lengths are computed only for the pairs that do not see each other, from the
+        UGVs in such a pair (Eq. 10 uses no other).
+        """
         raw = np.array([(r.x_m, r.y_m) for r in ugvs], dtype=np.float64).reshape(-1, 2)
         xy = _on_grid(self.geometry, raw)
         visible = ugv_visibility(floor == OCCUPIED, self.geometry, xy)
+        occluded = ~(visible & visible.T)
+        np.fill_diagonal(occluded, False)
         lengths = None
-        if not bool(visible.all()):
-            if self._paths is None:
-                self._paths = CoarsePlanner(
-                    self.geometry, self.config.robot_radius_m, self.config.planning_cell_m
-                )
-            self._paths.update(floor)
-            lengths = planner_path_lengths(self._paths, xy)
+        if bool(occluded.any()):
+            lengths = planner_path_lengths(self.prepare_paths(floor), xy, needed=occluded)
         return UgvGraph.from_positions(
             [r.agent_id for r in ugvs], xy, visible=visible, path_lengths_m=lengths
         )
