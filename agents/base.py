@@ -16,7 +16,12 @@ goes on announcing "ready"; if no coordinator is back within ``coordinator_timeo
 leaves with :class:`~agents.errors.CoordinatorLostError`. Control messages can be lost in
 a partition, so when a coordinator (re)appears, and every ``idle_query_s`` while idle, the
 agent reads the run state by a query on the coordinator's status key: a "done" it missed
-ends the agent as the broadcast would have.
+ends the agent as the broadcast would have. The "done" says how the run ended (completed,
+stopped, failed, and why): the agent logs it and keeps it in its stats.
+
+Until a coordinator gives it work (and again whenever one appears or goes) the status also
+carries the odometry and the path driven from the start pose (:mod:`agents.driven_path`),
+so a coordinator restarted mid-run draws and counts the driving done before it.
 
 It serves until the run is done (or it is stopped), and says "done" itself on the way out.
 What the work is (exploration assignments, inspection routes) is the subclass's business:
@@ -34,8 +39,12 @@ from collections import Counter
 from dataclasses import dataclass, field
 from pathlib import Path
 
+import numpy as np
+import numpy.typing as npt
+
 from agents.authority import PlanningAuthority
 from agents.backend import VehicleBackend
+from agents.driven_path import DrivenPath
 from agents.errors import AgentConfigError, AgentRefusedError, CoordinatorLostError
 from gridmap.errors import GridMapError
 from protocol import codec, keys
@@ -50,6 +59,7 @@ from protocol.messages import (
     CoordStatus,
     Message,
     Refusal,
+    RunOutcome,
     is_world_id,
 )
 from protocol.port import BusPort
@@ -122,6 +132,12 @@ class AgentStats:
     rejected: Counter[str] = field(default_factory=Counter)
     #: The team the coordinator's last membership put this agent in (-1: none).
     team: int = -1
+    #: How the coordinator said the run ended ('' if it did not say, or the agent stopped
+    #: first), and why (its "done" status, :class:`~protocol.messages.CoordStatus`).
+    run_outcome: RunOutcome = ""
+    run_reason: str = ""
+    #: The last iteration the coordinator's "done" counted (-1: none came).
+    run_iterations: int = -1
 
 
 class VehicleAgent:
@@ -157,6 +173,11 @@ class VehicleAgent:
         self._query_due = False
         self._last_work_at = 0.0
         self._last_query_at = -math.inf
+        #: The start pose and the path driven from it (set when the run starts).
+        self.driven: DrivenPath | None = None
+        #: Whether statuses carry the driven path: until a coordinator gives work, again
+        #: whenever one appears or goes (a restarted coordinator starts its record from it).
+        self._path_due = True
 
     def key(self, stream: keys.Stream) -> str:
         """The key of one of this agent's own streams."""
@@ -181,6 +202,8 @@ class VehicleAgent:
         self.bus.publisher(self._k_status, "control")
         # Last, so that whoever sees this agent appear can already reach all it listens on.
         self.bus.declare_token(keys.alive_key(fleet, "agent", self.config.agent_id, self.bus.zid))
+        start = self.vehicle.pose()
+        self.driven = DrivenPath((start.x_m, start.y_m))
         self._start()
         self._last_work_at = self.loop.clock()
         last_status = -math.inf
@@ -209,7 +232,25 @@ class VehicleAgent:
         elif not isinstance(message, CoordStatus):
             raise UnknownMessageError(f"a {type(message).__name__} on {key}")
         elif message.state == "done":
+            if not self.done and self.refusal is None:
+                self._note_end(message)
             self.done = True
+
+    def _note_end(self, status: CoordStatus) -> None:
+        """Log how the coordinator said the run ended, and keep it in the stats."""
+        self.stats.run_outcome, self.stats.run_reason = status.outcome, status.reason
+        self.stats.run_iterations = status.iteration
+        outcome = status.outcome or "done"
+        why = f": {status.reason}" if status.reason else ""
+        level = logging.ERROR if status.outcome == "failed" else logging.INFO
+        log.log(
+            level,
+            "%s: the coordinator ended the run (%s after %d iterations%s)",
+            self.config.agent_id,
+            outcome,
+            status.iteration,
+            why,
+        )
 
     def _take_membership(self, key: str, payload: bytes) -> None:
         self.authority.take_membership_payload(key, payload)
@@ -236,6 +277,7 @@ class VehicleAgent:
         self._coord_lost_at = None
         self._coord_seen = True
         self._query_due = True
+        self._path_due = True
 
     def _coordinator_left(self, ident: str) -> None:
         self._coord_lost_at = self.loop.clock()
@@ -245,6 +287,7 @@ class VehicleAgent:
             self.config.agent_id,
             self.config.coordinator_timeout_s,
         )
+        self._path_due = True
         self._hold()
 
     def _watch_coordinator(self) -> None:
@@ -273,6 +316,12 @@ class VehicleAgent:
         """Note that work arrived (a subclass calls it): the agent is not idle."""
         self.engaged = True
         self._last_work_at = self.loop.clock()
+        self._path_due = False  # the coordinator giving work has this agent's record
+
+    def drove(self, path_xy: npt.NDArray[np.float32]) -> None:
+        """Note an (n, 2) polyline the vehicle drove (a subclass calls it after a drive)."""
+        if self.driven is not None:
+            self.driven.extend(path_xy)
 
     def publish_status(self, state: AgentState) -> None:
         """Publish this agent's status at its current pose."""
@@ -292,8 +341,15 @@ class VehicleAgent:
             planner_epoch=self.authority.epoch,
             planner_issuer=self.authority.issuer,
             team=self.authority.team_id,
+            distance_m=self.stats.distance_m,
+            path_xy=self._status_path(),
         )
         self.bus.put(self._k_status, codec.encode(status), "control")
+
+    def _status_path(self) -> npt.NDArray[np.float32]:
+        if self.driven is None or not self._path_due:
+            return np.zeros((0, 2), dtype=np.float32)
+        return self.driven.array()
 
     # -- what a kind of agent adds --------------------------------------------------------
 

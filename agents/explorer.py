@@ -284,6 +284,7 @@ class ExplorerAgent(VehicleAgent):
         )
         self.bus.put(self._k_pose, codec.encode(pose), "pose")
         path_xy = np.array([(p.x_m, p.y_m) for p in [start, *poses]], dtype=np.float32)
+        self.drove(path_xy)
         report = Report(
             iteration=assignment.iteration,
             agent_id=self.config.agent_id,

@@ -9,7 +9,7 @@ import sys
 from collections.abc import Sequence
 from typing import NoReturn
 
-from agents.base import AgentConfig
+from agents.base import AgentConfig, AgentStats
 from cli.common import (
     USER_ERRORS,
     HelpFormatter,
@@ -47,6 +47,17 @@ process given the same --world, --furnish and --seed runs in the same world.
 examples:
   tandem-agent --id ugv1 --world room_with_corner --start=-1.5,2.0 -e tcp/127.0.0.1:7447
   tandem-agent --id mav1 --kind mav --world office_desks --start=-1.5,2.0 --robot-radius-m 0.15"""
+EPILOG = """\
+exit codes:
+  0    the coordinator ended the run: it completed, or was stopped on purpose (a signal to
+       the coordinator, --max-iterations, goals no allotment can take)
+  1    the coordinator said the run failed (agents that did not join, or never came back)
+  2    a usage error, a refusal by the coordinator (another world, the id taken), or no
+       coordinator within its timeout
+  130  stopped by SIGINT (Ctrl-C)
+  143  stopped by SIGTERM"""
+#: The exit code of an agent whose coordinator said the run failed.
+EXIT_RUN_FAILED = 1
 DEFAULT_CONNECT = "tcp/127.0.0.1:7447"
 DEFAULT_WORLD = "room_with_corner"
 #: An agent's link lease: a hung or cut-off vehicle is dropped after this (DESIGN.md "Presence").
@@ -71,7 +82,7 @@ def build_parser() -> argparse.ArgumentParser:
     sim = SimVehicleSpec()
     furnish = FurnishConfig()
     parser = argparse.ArgumentParser(
-        prog=PROG, description=DESCRIPTION, formatter_class=HelpFormatter
+        prog=PROG, description=DESCRIPTION, epilog=EPILOG, formatter_class=HelpFormatter
     )
     parser.add_argument("--id", required=True, help="agent id, one key chunk (e.g. ugv1)")
     parser.add_argument(
@@ -209,16 +220,26 @@ def main(argv: Sequence[str] | None = None) -> int:
         logging.getLogger(PROG).info(
             "%s: %s after %d iterations, %.1f m driven, %d map deltas sent",
             config.agent_id,
-            f"stopped by {stop.name}" if stop.by_signal else "the coordinator ended the run",
+            f"stopped by {stop.name}" if stop.by_signal else _ended(stats),
             stats.iterations,
             stats.distance_m,
             stats.deltas_sent,
         )
+        if not stop.by_signal and stats.run_outcome == "failed":
+            return EXIT_RUN_FAILED
     except ConnectInterruptedError:
         pass  # stopped while waiting for the coordinator: the signal's exit code below
     except user_errors as exc:
         return fail(PROG, exc)
     return stop.exit_code if stop.by_signal else 0
+
+
+def _ended(stats: AgentStats) -> str:
+    """How the coordinator said the run ended, in words."""
+    if not stats.run_outcome:
+        return "the coordinator ended the run"
+    why = f" ({stats.run_reason})" if stats.run_reason else ""
+    return f"the run {stats.run_outcome}{why}"
 
 
 def run() -> NoReturn:

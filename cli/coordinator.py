@@ -114,7 +114,8 @@ def build_parser() -> argparse.ArgumentParser:
         "--report-timeout-s",
         type=float,
         default=_DEFAULTS.report_timeout_s,
-        help="how long to wait for an iteration's reports",
+        help="least wait for an iteration's reports; it goes on while reports still arrive "
+        "(until a third of this passes without one)",
     )
     add_config_file(parser, "CoordinatorConfig")
     parser.add_argument(

@@ -249,17 +249,27 @@ def _wait_for(
     stop: threading.Event | None,
     everyone: list[subprocess.Popen[bytes]],
 ) -> int:
-    """Wait for ``proc``; on ``stop``, SIGTERM every process once and keep waiting."""
+    """Wait for ``proc``; on ``stop``, SIGTERM every process at once and keep waiting.
+
+    Until ``stop`` is set the wait is on ``stop`` itself, so the signal goes to every
+    process the moment it is set, not at the next poll of ``proc``.
+    """
     deadline = time.monotonic() + timeout_s
     signalled = False
     while True:
-        try:
-            return proc.wait(timeout=0.1)
-        except subprocess.TimeoutExpired:
-            if time.monotonic() > deadline:
-                raise
-        if stop is not None and stop.is_set() and not signalled:
-            signalled = True
-            for other in everyone:
-                if other.poll() is None:
-                    other.terminate()
+        if stop is not None and not signalled:
+            if stop.wait(0.1):
+                signalled = True
+                for other in everyone:
+                    if other.poll() is None:
+                        other.terminate()
+            code = proc.poll()
+            if code is not None:
+                return code
+        else:
+            try:
+                return proc.wait(timeout=0.1)
+            except subprocess.TimeoutExpired:
+                pass
+        if time.monotonic() > deadline:
+            raise subprocess.TimeoutExpired(proc.args, timeout_s)

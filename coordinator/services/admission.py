@@ -63,6 +63,27 @@ class AgentRecord:
     past_distance_m: float = 0.0
     #: Iterations the admitted process has reported.
     reported: set[int] = field(default_factory=set)
+    #: The epoch of the first process admitted with this id (-1: none yet).
+    first_epoch: int = -1
+    #: Where in ``path`` the driven path the admitted process's status carried is (None:
+    #: none taken): replaced by a later status until the process's first report.
+    history_at: int | None = None
+
+    def take_history(self, status: AgentStatus) -> None:
+        """Start from what the admitted process says it drove before (its status's odometry
+        and path from its start): a coordinator restarted mid-run, or one that admits an
+        agent late, draws and counts the driving done under the coordinator before it."""
+        self.distance_m = max(self.distance_m, self.past_distance_m + status.distance_m)
+        if self.reported or status.path_xy.shape[0] == 0:
+            return  # its reports carry its path from here on
+        if status.epoch == self.first_epoch:
+            start = status.path_xy[0]
+            self.start_xy = (float(start[0]), float(start[1]))
+        if self.history_at is None:
+            self.history_at = len(self.path)
+            self.path.append(status.path_xy.copy())
+        else:
+            self.path[self.history_at] = status.path_xy.copy()
 
     def take_report(self, report: Report) -> float | None:
         """Count a report of the admitted process; its drive in seconds (None: a copy).
@@ -222,6 +243,7 @@ class Admission:
         record.kind = status.kind
         record.last_iteration = max(record.last_iteration, status.last_iteration)
         record.last_map_seq = max(record.last_map_seq, status.last_map_seq)
+        record.take_history(status)
         if status.state == "ready" and self.alive(agent):
             record.ready = True
         return record
@@ -236,6 +258,9 @@ class Admission:
             )
             record.past_distance_m = record.distance_m
             record.reported = set()
+        else:
+            record.first_epoch = status.epoch
+        record.history_at = None
         record.epoch, record.zid = status.epoch, status.zid
         record.x_m, record.y_m = status.x_m, status.y_m
         if record.start_xy is None:

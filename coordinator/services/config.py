@@ -25,6 +25,8 @@ class CoordinatorConfig:
     :func:`gridmap.fingerprint.map_fingerprint`); ``partition_timeout_s`` is how long the
     run waits, with no live agent, for agents to come back before it stops; ``teams`` how
     the fleet is split into teams that each plan on their members' maps (docs/teams.md).
+    ``report_timeout_s`` is the least wait for an iteration's reports; past it the wait goes
+    on while reports keep arriving (:mod:`coordinator.services.report_wait`).
     """
 
     fleet: str = "default"

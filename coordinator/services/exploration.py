@@ -41,6 +41,7 @@ from coordinator.services.endpoints import Endpoints
 from coordinator.services.fleet_wait import FleetWait
 from coordinator.services.map_upkeep import MapUpkeep
 from coordinator.services.orders import IterationOrders
+from coordinator.services.report_wait import await_reports, missing_text
 from coordinator.services.run_result import IterationInfo, RunResult
 from coordinator.services.sender_maps import SenderLayers
 from coordinator.services.team import MavTeam
@@ -53,7 +54,7 @@ from protocol import codec, keys
 from protocol.errors import ProtocolError
 from protocol.grid import UNKNOWN, GridGeometry
 from protocol.loop import Clock, OwnerLoop
-from protocol.messages import Assignment, CoordStatus, Report, RunState
+from protocol.messages import Assignment, CoordStatus, Report, RunOutcome, RunState
 from protocol.port import BusPort, PendingQuery
 
 __all__ = [
@@ -171,6 +172,8 @@ class ExplorationCoordinator:
         #: The mission time after each iteration (its longest drive added).
         self._mission_s: list[float] = [0.0]
         self._k_status = keys.coord_key(config.fleet, "status")
+        #: How the run ended and why, as the "done" status says it.
+        self._ending: tuple[RunOutcome, str] = ("", "")
 
     # This iteration's orders, reports and goals (kept by ``orders``).
 
@@ -242,11 +245,14 @@ class ExplorationCoordinator:
         self.broadcast.send(log_free=log_free, map_states=len(self._mission_s))
 
     def _status(self, state: RunState) -> CoordStatus:
+        outcome, reason = self._ending if state == "done" else ("", "")
         return CoordStatus(
             iteration=self._iteration,
             state=state,
             agents=tuple(r.agent_id for r in self._live()),
             epoch=self.config.epoch,
+            outcome=outcome,
+            reason=reason,
         )
 
     def _publish_status(self, state: RunState) -> None:
@@ -298,7 +304,8 @@ class ExplorationCoordinator:
         self._declare()
         try:
             self._wait_for_fleet(stopped)
-        except CoordinatorError:
+        except CoordinatorError as exc:
+            self._ending = ("failed", str(exc)[:1000])
             self._finish()  # the agents that did join leave instead of waiting for a run
             raise
         first_iteration = self._iteration
@@ -307,6 +314,7 @@ class ExplorationCoordinator:
         completed = False
         goals_left = 0
         plan: IterationPlan | None = None
+        self._ending = ("stopped", f"max_iterations ({self.config.max_iterations}) reached")
         while self._iteration < self.config.max_iterations and not stopped():
             t0 = self.clock()
             self.loop.drain()
@@ -314,6 +322,7 @@ class ExplorationCoordinator:
             if not robots:
                 robots = self._await_return(stopped)
                 if not robots:
+                    self._ending = ("failed", "no live agent came back in time")
                     break
             self.maps.catch_up(robots)
             self._broadcast_map()
@@ -339,10 +348,12 @@ class ExplorationCoordinator:
                 work = self._elevated_work_without_mavs(cells)
                 if not work:
                     completed = True
+                    self._ending = ("completed", "")
                     break
                 if self.waits.await_mav(stopped):
                     continue  # plan this iteration again, with the MAV back
                 goals_left = work
+                self._ending = ("failed", f"no MAV came back for {work} elevated goals")
                 break
             if not plan.allocation.recall and all(
                 g is None or g in plan.watch_goals for g in plan.allocation.goal_of.values()
@@ -356,17 +367,28 @@ class ExplorationCoordinator:
                     self._iteration,
                     goals_left,
                 )
+                self._ending = ("stopped", f"{goals_left} goals left that no allotment can take")
                 break
             self.orders.begin()
             self._publish_status("running")
             self._assign(plan, robots, states)
             waiting = {r.agent_id for r in robots}
-            self.loop.pump(functools.partial(self._reported, waiting), self.config.report_timeout_s)
+            await_reports(
+                self.loop.pump,
+                functools.partial(self._reported, waiting),
+                lambda: len(self.orders.reports),
+                self.clock,
+                timeout_s=self.config.report_timeout_s,
+            )
             self.orders.sent = {}
             reports = self.orders.reports
-            missing = sorted(a for a in waiting if a not in reports and self._alive(a))
+            missing = [a for a in waiting if a not in reports and self._alive(a)]
             if missing:
-                log.warning("iteration %d: no report from %s in time", self._iteration, missing)
+                log.warning(
+                    "iteration %d: no report in time from %s",
+                    self._iteration,
+                    missing_text(missing),
+                )
             self.maps.await_maps(
                 {a: (self.agents[a].epoch, r.last_map_seq) for a, r in reports.items()}
             )
@@ -383,6 +405,8 @@ class ExplorationCoordinator:
                     )
                 )
             self._iteration += 1
+        if stopped() and not completed:
+            self._ending = ("stopped", "signal")
         self._reconcile()
         # The last iteration's reports are in the map (unless the loop broadcast it already).
         self._broadcast_map(log_free=len(self.broadcast.newly_free) < len(self._mission_s))

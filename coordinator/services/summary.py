@@ -120,6 +120,7 @@ def build_summary(
             "id": r.agent_id,
             "kind": r.kind,
             "distance_m": round(r.distance_m, 6),
+            "start_xy": None if r.start_xy is None else [round(v, 6) for v in r.start_xy],
             "team": result.team_of.get(r.agent_id),
         }
         for r in result.agents.values()

@@ -3,11 +3,21 @@
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
-from typing import Final, Literal
+from dataclasses import dataclass, field
+from typing import ClassVar, Final, Literal
 
-from protocol.errors import FieldError
-from protocol.messages._checks import check_id, finite, member
+import numpy as np
+import numpy.typing as npt
+
+from protocol.errors import FieldError, OversizedError
+from protocol.messages._checks import (
+    check_id,
+    finite,
+    member,
+    non_negative,
+    same_fields,
+    travelled_path,
+)
 
 AgentKind = Literal["ugv", "mav"]
 AGENT_KINDS: Final = ("ugv", "mav")
@@ -15,12 +25,19 @@ AgentState = Literal["starting", "ready", "moving", "idle", "passive", "active",
 AGENT_STATES: Final = ("starting", "ready", "moving", "idle", "passive", "active", "done")
 RunState = Literal["waiting", "running", "done"]
 RUN_STATES: Final = ("waiting", "running", "done")
+#: How a run ended ('' while it runs): it completed, was stopped on purpose (a signal, the
+#: iteration limit, goals no allotment can take) or failed (agents that did not join, or
+#: never came back).
+RunOutcome = Literal["", "completed", "stopped", "failed"]
+RUN_OUTCOMES: Final = ("", "completed", "stopped", "failed")
 RefusalReason = Literal["world", "duplicate-id"]
 REFUSAL_REASONS: Final = ("world", "duplicate-id")
 #: Longest world fingerprint carried (a hex digest, e.g. 16 characters of a sha256).
 MAX_WORLD_ID: Final = 64
-#: Longest human-readable detail of a refusal.
+#: Longest human-readable detail of a refusal, or reason of a run's end.
 MAX_DETAIL: Final = 1000
+#: Most points of the driven path an agent status carries (agents decimate theirs below it).
+MAX_STATUS_PATH_POINTS: Final = 1024
 
 
 @dataclass(frozen=True, slots=True, kw_only=True)
@@ -58,7 +75,7 @@ def _check_world_id(world_id: str) -> None:
         )
 
 
-@dataclass(frozen=True, slots=True, kw_only=True)
+@dataclass(frozen=True, slots=True, kw_only=True, eq=False)
 class AgentStatus:
     """An agent's identity and state; ``epoch`` changes every time the process starts.
 
@@ -72,6 +89,12 @@ class AgentStatus:
     agent takes now (the highest (epoch, issuer) it accepted; -1 and '': none yet): a
     restarted coordinator, or one taking back a team, numbers its orders above them.
     ``team`` is the team the coordinator's last membership put the agent in (-1: none).
+
+    ``distance_m`` is the process's odometry so far; ``path_xy`` is the (n, 2) polyline it
+    drove from its start pose (its first point; decimated, at most
+    :data:`MAX_STATUS_PATH_POINTS`), or empty: an agent sends it until a coordinator gives it
+    work, so a coordinator restarted mid-run starts its record of the agent from the true
+    start and the path driven under the coordinator before it.
     """
 
     agent_id: str
@@ -89,6 +112,12 @@ class AgentStatus:
     planner_epoch: int = -1
     planner_issuer: str = ""
     team: int = -1
+    distance_m: float = 0.0
+    path_xy: npt.NDArray[np.float32] = field(
+        default_factory=lambda: np.zeros((0, 2), dtype=np.float32)
+    )
+
+    ARRAY_DTYPES: ClassVar[dict[str, str]] = {"path_xy": "<f4"}
 
     def __post_init__(self) -> None:
         check_id(self.agent_id)
@@ -119,6 +148,41 @@ class AgentStatus:
             )
         if self.planner_issuer:
             check_id(self.planner_issuer, "planner_issuer")
+        non_negative("distance_m", self.distance_m)
+        path = travelled_path("path_xy", self.path_xy)
+        if path.shape[0] > MAX_STATUS_PATH_POINTS:
+            raise OversizedError(
+                f"path_xy of a status holds at most {MAX_STATUS_PATH_POINTS} points, got "
+                f"{path.shape[0]}: decimate it"
+            )
+        object.__setattr__(self, "path_xy", path)
+
+    def __eq__(self, other: object) -> bool:
+        if not isinstance(other, AgentStatus):
+            return NotImplemented
+        return same_fields(self, other, _STATUS_SCALARS, ("path_xy",))
+
+    __hash__ = None  # type: ignore[assignment]  # holds an array: not hashable
+
+
+_STATUS_SCALARS: Final = (
+    "agent_id",
+    "kind",
+    "state",
+    "epoch",
+    "stamp_s",
+    "x_m",
+    "y_m",
+    "z_m",
+    "last_map_seq",
+    "last_iteration",
+    "world_id",
+    "zid",
+    "planner_epoch",
+    "planner_issuer",
+    "team",
+    "distance_m",
+)
 
 
 @dataclass(frozen=True, slots=True, kw_only=True)
@@ -153,7 +217,9 @@ class CoordStatus:
 
     The same message answers a query on the status key, so an agent that missed a
     broadcast (a partition, a router restart) reads the state again; ``epoch`` is the
-    coordinator process's.
+    coordinator process's. A "done" says how the run ended: ``outcome`` (see
+    :data:`RunOutcome`; '' from a coordinator that does not say) and ``reason``, a short
+    human-readable why ('' for a completed run).
     """
 
     iteration: int
@@ -161,6 +227,8 @@ class CoordStatus:
     stamp_s: float = 0.0
     agents: tuple[str, ...] = ()
     epoch: int = 0
+    outcome: RunOutcome = ""
+    reason: str = ""
 
     def __post_init__(self) -> None:
         if self.iteration < 0 or self.epoch < 0:
@@ -168,6 +236,14 @@ class CoordStatus:
                 f"iteration and epoch must be >= 0, got {self.iteration}, {self.epoch}"
             )
         member("state", self.state, RUN_STATES)
+        member("outcome", self.outcome, RUN_OUTCOMES)
+        if self.outcome and self.state != "done":
+            raise FieldError(
+                f"outcome says how a run ended: only with state 'done', got state "
+                f"{self.state!r}, outcome {self.outcome!r}"
+            )
+        if len(self.reason) > MAX_DETAIL:
+            raise FieldError(f"reason must be at most {MAX_DETAIL} characters")
         finite("stamp_s", self.stamp_s)
         for agent in self.agents:
             check_id(agent)

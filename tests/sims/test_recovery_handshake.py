@@ -138,3 +138,32 @@ def test_a_second_live_process_with_a_taken_id_is_refused(tmp_path: Path) -> Non
     assert second_code == 2, second_err
     assert "tandem-agent: error:" in second_err and "taken by another live process" in second_err
     assert first_code == 0, first_err
+
+
+@pytest.mark.timeout(90)
+def test_an_agent_whose_run_failed_at_join_says_why_and_exits_1(tmp_path: Path) -> None:
+    """The coordinator gives up at its join timeout (1 of 2 agents, exit 2): the agent that
+    did join logs the failure the final status carries and exits 1, not 0."""
+    world = write_two_rooms(tmp_path)
+    endpoint = free_loopback_endpoint()
+    coordinator = subprocess.Popen(
+        [*_coordinator(world, endpoint, 2), "--join-timeout-s", "4"],
+        stderr=subprocess.PIPE,
+        text=True,
+    )
+    agent = subprocess.Popen(
+        _agent(world, endpoint, "1.0,1.5"), stderr=subprocess.PIPE, text=True
+    )
+    try:
+        code, err = _finish(coordinator)
+        agent_code, agent_err = _finish(agent)
+    finally:
+        for proc in (coordinator, agent):
+            if proc.poll() is None:
+                proc.kill()
+            proc.wait()
+    assert code == 2, err
+    assert "only 1 of 2 agents joined" in err
+    assert agent_code == 1, agent_err
+    assert "the coordinator ended the run (failed after 0 iterations: " in agent_err
+    assert "only 1 of 2 agents joined" in agent_err
