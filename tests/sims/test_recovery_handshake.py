@@ -151,9 +151,7 @@ def test_an_agent_whose_run_failed_at_join_says_why_and_exits_1(tmp_path: Path) 
         stderr=subprocess.PIPE,
         text=True,
     )
-    agent = subprocess.Popen(
-        _agent(world, endpoint, "1.0,1.5"), stderr=subprocess.PIPE, text=True
-    )
+    agent = subprocess.Popen(_agent(world, endpoint, "1.0,1.5"), stderr=subprocess.PIPE, text=True)
     try:
         code, err = _finish(coordinator)
         agent_code, agent_err = _finish(agent)
