@@ -240,12 +240,12 @@ class VehicleAgent:
         """Log how the coordinator said the run ended, and keep it in the stats."""
         self.stats.run_outcome, self.stats.run_reason = status.outcome, status.reason
         self.stats.run_iterations = status.iteration
-        outcome = status.outcome or "done"
+        outcome = status.outcome or "ended"
         why = f": {status.reason}" if status.reason else ""
         level = logging.ERROR if status.outcome == "failed" else logging.INFO
         log.log(
             level,
-            "%s: the coordinator ended the run (%s after %d iterations%s)",
+            "%s: the coordinator says the run %s after %d iterations%s",
             self.config.agent_id,
             outcome,
             status.iteration,

@@ -218,10 +218,11 @@ def main(argv: Sequence[str] | None = None) -> int:
             else:
                 stats = simulated_explorer(bus, config, truth, args.start, spec).run(stop)
         logging.getLogger(PROG).info(
-            "%s: %s after %d iterations, %.1f m driven, %d map deltas sent",
+            "%s: %s after %d iterations%s, %.1f m driven, %d map deltas sent",
             config.agent_id,
-            f"stopped by {stop.name}" if stop.by_signal else _ended(stats),
+            f"stopped by {stop.name}" if stop.by_signal else "the coordinator ended the run",
             stats.iterations,
+            "" if stop.by_signal else _ended(stats),
             stats.distance_m,
             stats.deltas_sent,
         )
@@ -235,11 +236,11 @@ def main(argv: Sequence[str] | None = None) -> int:
 
 
 def _ended(stats: AgentStats) -> str:
-    """How the coordinator said the run ended, in words."""
+    """How the coordinator said the run ended: `` (failed: why)`` ('' if it did not say)."""
     if not stats.run_outcome:
-        return "the coordinator ended the run"
-    why = f" ({stats.run_reason})" if stats.run_reason else ""
-    return f"the run {stats.run_outcome}{why}"
+        return ""
+    why = f": {stats.run_reason}" if stats.run_reason else ""
+    return f" ({stats.run_outcome}{why})"
 
 
 def run() -> NoReturn:

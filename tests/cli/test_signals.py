@@ -75,8 +75,8 @@ def _children(pid: int) -> list[int]:
 @pytest.mark.parametrize("delay_s", [0.0, 6.0])
 def test_sigterm_to_a_process_fleet_ends_every_process(tmp_path: Path, delay_s: float) -> None:
     """SIGTERM to explore --processes, early (joining) or mid-run: exit 143, no traceback,
-    no surviving process, no temporary folder left, and a partial summary whenever the
-    coordinator had one."""
+    no surviving process, no temporary folder left, and a partial summary (whose agents
+    were each sent the signal) whenever the coordinator had one."""
     out, scratch = tmp_path / "out", tmp_path / "tmp"
     scratch.mkdir()
     proc = subprocess.Popen(
@@ -111,6 +111,9 @@ def test_sigterm_to_a_process_fleet_ends_every_process(tmp_path: Path, delay_s: 
     assert list(scratch.iterdir()) == []
     if (out / "summary.json").exists():
         assert json.loads((out / "summary.json").read_text())["stopped"] == "signal"
+        # The launcher sent SIGTERM to each agent itself (they did not wait for the
+        # coordinator's "done" or a lost-coordinator timeout to end them).
+        assert err.count(b"stopped by SIGTERM after") == 2, err.decode()
     else:
         assert b"nothing to write" in err
 

@@ -18,6 +18,7 @@ import numpy as np
 import pytest
 
 from coordinator.services.result_io import load_result
+from coordinator.services.summary import build_summary
 from protocol import codec
 from protocol.bus import Bus, Inbox
 from protocol.bus_config import BusConfig
@@ -117,8 +118,11 @@ def _fleet(
         running.close()
 
 
-def _record_until(inbox: Inbox, iteration: int, deltas: list[MapDelta]) -> None:
-    """Collect agents' map deltas until a report of ``iteration`` (deadline 60 s)."""
+def _record_until(
+    inbox: Inbox, iteration: int, deltas: list[MapDelta], reports: dict[str, Report] | None = None
+) -> None:
+    """Collect agents' map deltas (and their last reports) until a report of ``iteration``
+    (deadline 60 s)."""
     deadline = time.monotonic() + 60
     while time.monotonic() < deadline:
         env = inbox.get(0.5)
@@ -126,8 +130,12 @@ def _record_until(inbox: Inbox, iteration: int, deltas: list[MapDelta]) -> None:
             continue
         if env.tag == "map":
             deltas.append(codec.decode(env.payload, MapDelta))
-        elif env.tag == "report" and codec.decode(env.payload, Report).iteration >= iteration:
-            return
+        elif env.tag == "report":
+            report = codec.decode(env.payload, Report)
+            if reports is not None:
+                reports[report.agent_id] = report
+            if report.iteration >= iteration:
+                return
     pytest.fail(f"no agent reported iteration {iteration}")
 
 
@@ -149,12 +157,14 @@ def _holds(cells: np.ndarray, deltas: list[MapDelta]) -> bool:
 def test_a_killed_coordinator_restarted_completes_the_run(tmp_path: Path, via_router: bool) -> None:
     """kill -9 of the coordinator mid-run: the agents notice (once), hold and wait; the same
     command restarted rebuilds the map from their snapshots, continues the iteration count
-    and completes, with every cell published before the kill in the final map."""
+    and completes, with every cell published before the kill in the final map; each agent's
+    record starts at its true start, and its path and distance hold the driving before."""
     published: list[MapDelta] = []
+    before: dict[str, Report] = {}
     with _fleet(tmp_path, "coordkill", via_router=via_router, scenario=_small(tmp_path)) as fleet:
         with Bus(BusConfig(mode="client", connect=(fleet.endpoint,))) as observer:
             inbox = _observe(observer, "coordkill")
-            _record_until(inbox, 3, published)
+            _record_until(inbox, 3, published, before)
             fleet.kill("coordinator")
             published += [
                 codec.decode(e.payload, MapDelta) for e in inbox.drain() if e.tag == "map"
@@ -170,6 +180,17 @@ def test_a_killed_coordinator_restarted_completes_the_run(tmp_path: Path, via_ro
     assert result.completed and result.first_iteration >= 4
     assert result.iterations > result.first_iteration
     assert published and _holds(result.cells, published)
+    starts = dict(zip(fleet.scenario.agent_ids, fleet.scenario.starts, strict=True))
+    summary = build_summary(result, None, world="two_rooms", seed=None, allocator="ip")
+    for entry in summary["agents"]:
+        record, start = result.agents[entry["id"]], starts[entry["id"]]
+        assert entry["start_xy"] == pytest.approx(start, abs=1e-6)
+        path = np.concatenate(record.path)
+        assert tuple(path[0]) == pytest.approx(start, abs=1e-6)
+        # The path holds the drive before the kill: where the agent stood at its last report.
+        drove_to = np.array([before[entry["id"]].x_m, before[entry["id"]].y_m], np.float32)
+        assert float(np.hypot(*(path - drove_to).T).min()) < 1e-3
+        assert entry["distance_m"] > before[entry["id"]].total_distance_m
 
 
 @pytest.mark.timeout(120)

@@ -106,7 +106,7 @@ def test_an_agent_on_another_world_is_refused_on_both_sides(tmp_path: Path) -> N
 def test_a_second_live_process_with_a_taken_id_is_refused(tmp_path: Path) -> None:
     """Two live agents with id ugv1: the second is refused on both sides ("taken by
     another live process"), the coordinator says so instead of a bare join timeout, and the
-    first is told the run is over."""
+    first is told the run failed (and exits 1)."""
     world = write_two_rooms(tmp_path)
     endpoint = free_loopback_endpoint()
     coordinator = subprocess.Popen(
@@ -137,7 +137,8 @@ def test_a_second_live_process_with_a_taken_id_is_refused(tmp_path: Path) -> Non
     assert f"epoch {first_epoch}" in err
     assert second_code == 2, second_err
     assert "tandem-agent: error:" in second_err and "taken by another live process" in second_err
-    assert first_code == 0, first_err
+    assert first_code == 1, first_err  # its run failed at the join
+    assert "(failed: only 1 of 2 agents joined" in first_err
 
 
 @pytest.mark.timeout(90)
@@ -163,5 +164,5 @@ def test_an_agent_whose_run_failed_at_join_says_why_and_exits_1(tmp_path: Path) 
     assert code == 2, err
     assert "only 1 of 2 agents joined" in err
     assert agent_code == 1, agent_err
-    assert "the coordinator ended the run (failed after 0 iterations: " in agent_err
+    assert "the coordinator ended the run after 0 iterations (failed: " in agent_err
     assert "only 1 of 2 agents joined" in agent_err

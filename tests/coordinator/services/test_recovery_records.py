@@ -70,7 +70,7 @@ def test_a_failed_join_says_so_in_the_done_status() -> None:
     coord = ExplorationCoordinator(port, config, GEOMETRY, NearestAllocator())
     with pytest.raises(CoordinatorError, match="joined") as caught:
         coord.run()
-    statuses = [codec.decode(p) for k, p in port.puts if k.endswith("coord/status")]
+    statuses: list[object] = [codec.decode(p) for k, p in port.puts if k.endswith("coord/status")]
     done = [s for s in statuses if isinstance(s, CoordStatus) and s.state == "done"]
     assert done and all(s.outcome == "failed" for s in done)
     assert done[-1].reason == str(caught.value)
