@@ -9,7 +9,7 @@ import sys
 from collections.abc import Sequence
 from typing import NoReturn
 
-from agents.base import AgentConfig
+from agents.base import AgentConfig, AgentStats
 from cli.common import (
     USER_ERRORS,
     HelpFormatter,
@@ -49,6 +49,17 @@ process given the same --world, --furnish and --seed runs in the same world.
 examples:
   tandem-agent --id ugv1 --world room_with_corner --start=-1.5,2.0 -e tcp/127.0.0.1:7447
   tandem-agent --id mav1 --kind mav --world office_desks --start=-1.5,2.0 --robot-radius-m 0.15"""
+EPILOG = """\
+exit codes:
+  0    the coordinator ended the run: it completed, or was stopped on purpose (a signal to
+       the coordinator, --max-iterations, goals no allotment can take)
+  1    the coordinator said the run failed (agents that did not join, or never came back)
+  2    a usage error, a refusal by the coordinator (another world, the id taken), or no
+       coordinator within its timeout
+  130  stopped by SIGINT (Ctrl-C)
+  143  stopped by SIGTERM"""
+#: The exit code of an agent whose coordinator said the run failed.
+EXIT_RUN_FAILED = 1
 DEFAULT_CONNECT = "tcp/127.0.0.1:7447"
 DEFAULT_WORLD = "room_with_corner"
 #: An agent's link lease: a hung or cut-off vehicle is dropped after this (DESIGN.md "Presence").
@@ -73,7 +84,7 @@ def build_parser() -> argparse.ArgumentParser:
     sim = SimVehicleSpec()
     furnish = FurnishConfig()
     parser = argparse.ArgumentParser(
-        prog=PROG, description=DESCRIPTION, formatter_class=HelpFormatter
+        prog=PROG, description=DESCRIPTION, epilog=EPILOG, formatter_class=HelpFormatter
     )
     parser.add_argument("--id", required=True, help="agent id, one key chunk (e.g. ugv1)")
     parser.add_argument(
@@ -209,18 +220,29 @@ def main(argv: Sequence[str] | None = None) -> int:
             else:
                 stats = simulated_explorer(bus, config, truth, args.start, spec).run(stop)
         logging.getLogger(PROG).info(
-            "%s: %s after %d iterations, %.1f m driven, %d map deltas sent",
+            "%s: %s after %d iterations%s, %.1f m driven, %d map deltas sent",
             config.agent_id,
             f"stopped by {stop.name}" if stop.by_signal else "the coordinator ended the run",
             stats.iterations,
+            "" if stop.by_signal else _ended(stats),
             stats.distance_m,
             stats.deltas_sent,
         )
+        if not stop.by_signal and stats.run_outcome == "failed":
+            return EXIT_RUN_FAILED
     except ConnectInterruptedError:
         pass  # stopped while waiting for the coordinator: the signal's exit code below
     except user_errors as exc:
         return fail(PROG, exc)
     return stop.exit_code if stop.by_signal else 0
+
+
+def _ended(stats: AgentStats) -> str:
+    """How the coordinator said the run ended: `` (failed: why)`` ('' if it did not say)."""
+    if not stats.run_outcome:
+        return ""
+    why = f": {stats.run_reason}" if stats.run_reason else ""
+    return f" ({stats.run_outcome}{why})"
 
 
 def run() -> NoReturn:
