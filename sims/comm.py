@@ -281,6 +281,8 @@ class PositionBoard:
         self._where: dict[str, tuple[float, float, float]] = {}
         self._sends: OrderedDict[tuple[str, bytes], SendRecord] = OrderedDict()
         self._listeners: list[MoveListener] = []
+        #: Where links are judged from while frozen (None: the current positions).
+        self._frozen: dict[str, XY] | None = None
         for endpoint, (x_m, y_m) in (initial or {}).items():
             self.place(endpoint, x_m, y_m)
 
@@ -308,7 +310,9 @@ class PositionBoard:
                 return False
             self._where[endpoint] = (x_m, y_m, stamp_s)
             moved = old is None or (old[0], old[1]) != (x_m, y_m)
-            listeners = list(self._listeners) if moved else []
+            # Frozen, a move changes no link until the next freeze (which tells the listeners).
+            frozen = self._frozen is not None and endpoint in self._frozen
+            listeners = list(self._listeners) if moved and not frozen else []
         for listener in listeners:
             listener(endpoint)
         return moved
@@ -347,6 +351,36 @@ class PositionBoard:
         with self._lock:
             return {e: (w[0], w[1]) for e, w in self._where.items()}
 
+    def freeze(self) -> None:
+        """Judge links from where every endpoint is now, until the next ``freeze``.
+
+        A fleet in one process freezes the board at each iteration's team formation, when
+        every vehicle stands where its last drive ended: the links of an iteration are then
+        a function of the iteration's positions, not of which vehicle's drive a thread
+        happens to be in the middle of when a message leaves (see :meth:`link_positions`).
+        """
+        with self._lock:
+            before = self._frozen or {}
+            self._frozen = {e: (w[0], w[1]) for e, w in self._where.items()}
+            changed = [e for e, xy in self._frozen.items() if before.get(e) != xy]
+            listeners = list(self._listeners)
+        for endpoint in changed:
+            for listener in listeners:
+                listener(endpoint)
+
+    @property
+    def frozen(self) -> bool:
+        """Whether links are judged from the positions of the last :meth:`freeze`."""
+        with self._lock:
+            return self._frozen is not None
+
+    def link_positions(self) -> dict[str, XY]:
+        """Where links are judged from: the last :meth:`freeze`'s positions (an endpoint
+        placed since, and not then, at its current one), else every current position."""
+        with self._lock:
+            now = {e: (w[0], w[1]) for e, w in self._where.items()}
+            return now if self._frozen is None else now | self._frozen
+
     def note_send(self, key: str, mid: bytes, sender: str) -> None:
         """Remember that ``sender`` put message ``mid`` on ``key`` from where everyone is now.
 
@@ -367,7 +401,8 @@ class PositionBoard:
             return self._sends.get((key, mid))
 
     def add_listener(self, listener: MoveListener) -> None:
-        """Call ``listener(endpoint)`` after every change of an endpoint's position."""
+        """Call ``listener(endpoint)`` after every change of an endpoint's link position
+        (every move, or while frozen each change a :meth:`freeze` makes)."""
         with self._lock:
             self._listeners.append(listener)
 

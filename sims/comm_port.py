@@ -79,6 +79,13 @@ def default_sender(key: str) -> str | None:
     return None
 
 
+def _drawn(key: str) -> bool:
+    """Whether a sample on ``key`` can be lost at random: all but an agent's status
+    heartbeat, which is judged by the link's state alone (see the module)."""
+    parts = key.split("/")
+    return not (len(parts) == 5 and parts[2] == "agent" and parts[4] == "status")
+
+
 def _carries_position(key: str) -> bool:
     return key.rsplit("/", 1)[-1] in _POSITION_STREAMS
 
@@ -299,7 +306,7 @@ class CommPort:
         ):
             return self.inner.query(selector, payload=payload, timeout_s=timeout_s)
         if self.model.spec.needs_positions:
-            cause = self._link_cause(replier, self.board.positions())
+            cause = self._link_cause(replier, self.board.link_positions())
             if cause is not None:
                 self._count(replier, cause, selector)
                 return []
@@ -343,12 +350,18 @@ class CommPort:
         if sender == self.endpoint or self._same_host(sender):
             return True
         if spec.needs_positions:
-            positions = record.positions if record is not None else self.board.positions()
+            positions: Mapping[str, XY]
+            if self.board.frozen:
+                positions = self.board.link_positions()
+            elif record is not None:
+                positions = record.positions
+            else:
+                positions = self.board.positions()
             cause = self._link_cause(sender, positions)
             if cause is not None:
                 self._count(sender, cause, key)
                 return False
-        if spec.loss > 0.0 and self._lost(sender, key, mid or message_id(payload)):
+        if spec.loss > 0.0 and _drawn(key) and self._lost(sender, key, mid or message_id(payload)):
             self._count(sender, "lost", key)
             return False
         return True
@@ -357,7 +370,7 @@ class CommPort:
         """Whether the link to ``other`` is up now (always to this endpoint itself)."""
         if other == self.endpoint:
             return True
-        return self._link_cause(other, self.board.positions()) is None
+        return self._link_cause(other, self.board.link_positions()) is None
 
     def count_outage(self, holder: str) -> None:
         """Count a token withdrawn because ``holder`` went out of reach."""

@@ -56,6 +56,8 @@ class FleetComm:
         base = starts[scenario.ugv_ids[0]]
         self.board = PositionBoard({**starts, keys.COORD_ID: base})
         self.team_mode = scenario.teams.strip().lower() != "off"
+        if self.team_mode:
+            self.board.freeze()  # the starts: the links of the first iteration
         self.kinds = {a: ("mav" if a in scenario.mav_ids else "ugv") for a in starts}
         self._lock = threading.Lock()
         self._host: dict[str, str] = {}
@@ -78,17 +80,19 @@ class FleetComm:
             return self._host.get(counterpart, counterpart)
 
     def set_teams(self, teams: TeamAssignment) -> None:
-        """Make each team's leader the host of the coordinator for its members."""
+        """Make each team's leader the host of the coordinator for its members, and judge
+        this iteration's links from where everyone stands now (the board is frozen until
+        the next teams: see docs/comm.md "Determinism")."""
         hosts: dict[str, str] = {}
         for team in teams.team_ids:
             leader = team_leader(teams.members[team], self.kinds)
             hosts |= dict.fromkeys(teams.members[team], leader)
         with self._lock:
-            changed = hosts != self._host
             self._host = hosts
-        if changed:
-            for port in list(self.ports):
-                port.rejudge()
+        # Every vehicle stands where its last drive ended: this iteration's links.
+        self.board.freeze()
+        for port in list(self.ports):
+            port.rejudge()
 
     def wrap(self, bus: BusPort, endpoint: str) -> BusPort:
         """``bus`` as ``endpoint`` receives it under the model (``bus`` itself if ideal)."""
