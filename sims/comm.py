@@ -22,6 +22,12 @@ payload from the same sender on the same key at this receiver. Counting messages
 instead would make every later decision on a key depend on how many timing-driven copies
 came before it (a coordinator re-sends an unanswered order, agents repeat their status on
 a wall-clock period), so one late re-send would change the fate of every message after it.
+An agent's status heartbeat is judged by the link's state only (:mod:`sims.comm_port`).
+
+Links are judged from the board's positions; a fleet in one process freezes them at each
+iteration's team formation (:meth:`PositionBoard.freeze`), so that which vehicle's drive a
+thread is in the middle of when a message leaves does not decide the link (docs/comm.md
+"Determinism").
 """
 
 from __future__ import annotations

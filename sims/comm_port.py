@@ -5,7 +5,10 @@ its base station) and delegates everything to it; what the endpoint *receives* p
 :class:`~sims.comm.CommModel` first:
 
 - samples of its subscriptions: dropped when the link from their sender is down or the
-  message is lost, counted by sender in :attr:`CommPort.dropped`;
+  message is lost, counted by sender in :attr:`CommPort.dropped`; an agent's status
+  heartbeat follows the link's state only (it repeats on a wall-clock period and carries a
+  random session id, so a draw on it would differ from run to run, and its content changes
+  only between iterations: a lost copy would model a delay, nothing more);
 - replies to its queries: the query is one round trip with the replier named by the
   selector; a down link answers nothing at once (as Zenoh does when the route is gone),
   a lost reply is dropped and counted;
@@ -21,9 +24,12 @@ asker's port judges the whole round trip.
 Positions need no wiring: the port records those its own puts carry (Pose, AgentStatus,
 Report of this endpoint) and those it sees arrive, before filtering, on a shared
 :class:`~sims.comm.PositionBoard` (what the simulator knows, not what the receiver learns).
-A put is also noted on the board with where everyone was, so a receiver judges the link as
-it was when the message left: a vehicle puts its map delta and then its new pose, and the
-delta's fate must not depend on which of the two a bus thread handles first.
+When the board is frozen (:meth:`~sims.comm.PositionBoard.freeze`; a team-mode fleet
+freezes it at each iteration's team formation) every link is judged from the frozen
+positions. Otherwise a put is noted on the board with where everyone was, so a receiver
+judges the link as it was when the message left: a vehicle puts its map delta and then
+its new pose, and the delta's fate must not depend on which of the two a bus thread
+handles first.
 
 The filtering runs on the bus's callback threads: it decides, counts and enqueues, and
 never blocks.
@@ -208,8 +214,9 @@ class CommPort:
         causes: the same drops by cause: the link was ``down``, the message ``lost``, or
             an end had no position yet (``unplaced``).
         by_stream: the same drops by the key's last chunk (``map``, ``report``, ``status``,
-            ``assign``, ``snapshot``, ...): status heartbeats and re-sent orders come on a
-            wall-clock period, so their drop counts vary from run to run; the others do not.
+            ``assign``, ``snapshot``, ...): replies to idle run-state queries and re-sent
+            orders come on a wall-clock period, so their drop counts can vary from run to
+            run; the others do not.
         outages: tokens withdrawn because their holder went out of reach, by holder.
         unattributed: samples and queries that passed unjudged because no sender could be
             named (see ``sender_of``).

@@ -302,3 +302,37 @@ def test_observed_keys_feed_the_board_only() -> None:
 def test_senders_follow_the_key_layout(key: str, sender: str | None) -> None:
     """default_sender names who puts on each key of protocol.keys' layout."""
     assert default_sender(key) == sender
+
+
+def test_a_frozen_board_judges_links_from_where_everyone_stood_at_the_freeze() -> None:
+    """After a freeze, a sender that drove out of range still reaches the receiver, and one
+    that drove into range does not, until the next freeze."""
+    where = {"coord": (0.0, 0.0), "ugv1": (3.0, 0.0), "ugv2": (30.0, 0.0)}
+    port, fake, board = _port("range:10", "coord", where)
+    board.freeze()
+    inbox = Inbox()
+    port.subscribe(keys.all_agents_key(FLEET, "map"), inbox, "map")
+    board.place("ugv1", 40.0, 0.0)
+    board.place("ugv2", 1.0, 0.0)
+    fake.deliver(keys.agent_key(FLEET, "ugv1", "map"), b"d1")
+    fake.deliver(keys.agent_key(FLEET, "ugv2", "map"), b"d2")
+    assert [e.payload for e in inbox.drain()] == [b"d1"]
+    board.freeze()
+    fake.deliver(keys.agent_key(FLEET, "ugv1", "map"), b"d3")
+    fake.deliver(keys.agent_key(FLEET, "ugv2", "map"), b"d4")
+    assert [e.payload for e in inbox.drain()] == [b"d4"]
+
+
+def test_status_heartbeats_follow_the_link_state_and_are_never_lost_at_random() -> None:
+    """With loss 0.9, an agent's status heartbeats all arrive on an up link, while its map
+    deltas on the same link are lost."""
+    port, fake, _ = _port("loss:0.9", "coord", {"coord": (0.0, 0.0), "ugv1": (1.0, 0.0)})
+    inbox = Inbox()
+    port.subscribe(keys.all_agents_key(FLEET, "status"), inbox, "status")
+    port.subscribe(keys.all_agents_key(FLEET, "map"), inbox, "map")
+    for i in range(50):
+        fake.deliver(keys.agent_key(FLEET, "ugv1", "status"), b"s%d" % i)
+        fake.deliver(keys.agent_key(FLEET, "ugv1", "map"), b"d%d" % i)
+    tags = [e.tag for e in inbox.drain()]
+    assert tags.count("status") == 50
+    assert tags.count("map") < 25

@@ -137,15 +137,16 @@ def test_dropout_runs_complete_and_keep_every_sensed_cell(world: str, seed: int)
 
 
 def test_same_seed_same_summary_with_dropouts(world: str) -> None:
-    """Two team-mode runs with range and loss of one seed give the same summary (apart from
-    times and the drop counts, which include wall-clock status heartbeats)."""
+    """Three team-mode runs with range and loss of one seed give the same summary, with
+    plan-relevant messages really lost (apart from times and the raw drop counts, which
+    include wall-clock copies: status-query replies and re-sent orders)."""
     scenario = ExploreScenario(
         world=world, ugvs=3, teams="auto", comm="range:5,loss:0.15", team_split_m=4.0, seed=4
     )
-    one, two = _summary(world, scenario), _summary(world, scenario)
-    one.pop("messages_dropped")
-    two.pop("messages_dropped")
-    assert one == two
+    runs = [_summary(world, scenario) for _ in range(3)]
+    drops = [run.pop("messages_dropped") for run in runs]
+    assert runs[0] == runs[1] == runs[2]
+    assert all(sum(d["by_stream"].get(s, 0) for s in ("map", "report", "assign")) for d in drops)
 
 
 def test_team_mode_refuses_processes(world: str) -> None:
