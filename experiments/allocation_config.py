@@ -10,12 +10,11 @@ from __future__ import annotations
 import os
 from collections.abc import Callable
 from dataclasses import dataclass, field
-from pathlib import Path
 
 from coordinator.allocation import ALLOCATORS, Allocator, IncrementalAllocator, IpAllocator
-from experiments.errors import ExperimentError
+from experiments.sweep import check_choices, check_sweep, grid
+from experiments.sweep_args import parse_counts
 from sims.scenario import ExploreScenario
-from sims.worlds import elevated_world_names, world_names
 
 __all__ = [
     "VARIANTS",
@@ -36,36 +35,6 @@ VARIANTS: dict[str, Callable[[], Allocator]] = {
 def allocator_names() -> list[str]:
     """Every allocator the experiment can run: the registry's, then the relaxed variants."""
     return sorted(ALLOCATORS) + sorted(VARIANTS)
-
-
-def parse_counts(text: str, what: str = "count") -> tuple[int, ...]:
-    """``"4"``, ``"2..8"`` (inclusive) or a comma list of those, as sorted distinct ints.
-
-    Raises:
-        ExperimentError: not integers or ranges, an empty range (``8..2``), or a value < 1.
-    """
-    values: set[int] = set()
-    for part in (p.strip() for p in text.split(",")):
-        lo_text, sep, hi_text = part.partition("..")
-        try:
-            lo = int(lo_text)
-            hi = int(hi_text) if sep else lo
-        except ValueError:
-            raise ExperimentError(
-                f"{what} must be an integer, a range A..B or a comma list of them, got {text!r}"
-            ) from None
-        if hi < lo:
-            raise ExperimentError(
-                f"{what} range {part!r} is empty: give the smaller number first ({hi}..{lo})"
-            )
-        if lo < 1:
-            raise ExperimentError(f"{what} must be >= 1, got {lo} in {text!r}")
-        values.update(range(lo, hi + 1))
-    return tuple(sorted(values))
-
-
-def _known_world(name: str) -> bool:
-    return name in world_names() or name in elevated_world_names() or Path(name).is_file()
 
 
 @dataclass(frozen=True, slots=True, kw_only=True)
@@ -93,29 +62,8 @@ class AllocationConfig:
     jobs: int = field(default_factory=lambda: os.cpu_count() or 1)
 
     def __post_init__(self) -> None:
-        if not self.worlds:
-            raise ExperimentError("give at least one world")
-        unknown = [w for w in self.worlds if not _known_world(w)]
-        if unknown:
-            raise ExperimentError(
-                f"unknown world(s) {unknown}; built-in worlds: "
-                f"{sorted(world_names() + elevated_world_names())} (or a map/world file)"
-            )
-        if not self.ugvs or min(self.ugvs) < 1:
-            raise ExperimentError(f"UGV counts must be >= 1, got {list(self.ugvs)}")
-        bad = [a for a in self.allocators if a not in allocator_names()]
-        if bad or not self.allocators:
-            raise ExperimentError(
-                f"unknown allocator(s) {bad}; choose from {allocator_names()}"
-                if bad
-                else "give at least one allocator"
-            )
-        for name in ("runs", "max_iterations", "jobs"):
-            if getattr(self, name) < 1:
-                raise ExperimentError(f"{name} must be >= 1, got {getattr(self, name)}")
-        for name in ("mavs", "furnish"):
-            if getattr(self, name) < 0:
-                raise ExperimentError(f"{name} must be >= 0, got {getattr(self, name)}")
+        check_sweep(self)
+        check_choices(self.allocators, allocator_names(), "allocator")
 
     def specs(self) -> list[RunSpec]:
         """Every run, seed by seed so that the allocators of one setting finish together."""
@@ -129,10 +77,7 @@ class AllocationConfig:
                 furnish=self.furnish,
                 max_iterations=self.max_iterations,
             )
-            for w in self.worlds
-            for n in self.ugvs
-            for s in range(self.runs)
-            for a in self.allocators
+            for w, n, s, a in grid(self, self.allocators)
         ]
 
 
@@ -147,6 +92,11 @@ class RunSpec:
     seed: int
     furnish: int = 0
     max_iterations: int = 1000
+
+    @property
+    def variant(self) -> str:
+        """What the sweep compares: the allocator."""
+        return self.allocator
 
     def scenario(self) -> ExploreScenario:
         """The fleet's scenario (the allocator by name, a variant included)."""

@@ -8,37 +8,17 @@ from __future__ import annotations
 
 import dataclasses
 import logging
-import statistics
-import traceback
-from collections.abc import Iterator, Sequence
+from collections.abc import Iterator
 from contextlib import contextmanager
-from pathlib import Path
 
 from coordinator.allocation import ALLOCATORS
-from coordinator.services.exploration import IterationInfo
 from experiments.allocation_config import VARIANTS, RunSpec
 from experiments.allocation_rows import IterationRow, RunOutcome, RunRow, Setting
-from sims.explore import ExploreRun, scenario_truth
-from sims.fleet import run_in_process
-from sims.scenario import ExploreScenario
+from experiments.sweep_run import counting_warnings, describe, explore, median, stopped
 
 __all__ = ["run_one"]
 
 log = logging.getLogger(__name__)
-
-
-class _Warnings(logging.Handler):
-    """Counts WARNING-or-worse records and keeps the first message."""
-
-    def __init__(self) -> None:
-        super().__init__(logging.WARNING)
-        self.count = 0
-        self.first: list[str] = []
-
-    def emit(self, record: logging.LogRecord) -> None:
-        self.count += 1
-        if not self.first:
-            self.first.append(f"{record.name}: {record.getMessage()}")
 
 
 @contextmanager
@@ -53,20 +33,6 @@ def _registered(name: str) -> Iterator[None]:
         yield
     finally:
         del ALLOCATORS[name]
-
-
-def _explore(scenario: ExploreScenario) -> tuple[ExploreRun, list[IterationInfo]]:
-    """Run in this process, keeping each iteration's progress, measured as
-    sims.explore.explore measures (:func:`sims.explore.scenario_truth`)."""
-    truth, surface = scenario_truth(scenario)
-    infos: list[IterationInfo] = []
-    result = run_in_process(scenario, progress=infos.append)
-    return ExploreRun(scenario=scenario, result=result, truth=truth, surface=surface), infos
-
-
-def _median(values: Sequence[float]) -> float:
-    """The median, 0 for none (as summary.json's statistics)."""
-    return float(statistics.median(values)) if values else 0.0
 
 
 def _setting(spec: RunSpec) -> Setting:
@@ -106,42 +72,22 @@ def _failed(spec: RunSpec, error: str, warnings: int) -> RunRow:
     )
 
 
-def _describe(exc: BaseException) -> str:
-    """``Type: message (at file:line in function)`` of the innermost frame that raised."""
-    frames = traceback.extract_tb(exc.__traceback__)
-    where = f" (at {Path(frames[-1].filename).name}:{frames[-1].lineno} in {frames[-1].name})"
-    return f"{type(exc).__name__}: {exc}{where if frames else ''}"
-
-
-def _stopped(completed: bool, iterations: int, max_iterations: int, goals_left: int) -> str:
-    if completed:
-        return ""
-    if goals_left:
-        return "unallottable"  # goals left that no allotment can take (summary.json's word)
-    return "max_iterations" if iterations >= max_iterations else "ended"
-
-
 def run_one(spec: RunSpec) -> RunOutcome:
     """Run one exploration (in this process) and measure it; a failed run is a row with
     ``error`` set, so one bad run does not end a sweep."""
-    counter = _Warnings()
-    root = logging.getLogger()
-    root.addHandler(counter)
-    try:
-        with _registered(spec.allocator):
-            run, infos = _explore(spec.scenario())
-    except Exception as exc:  # any failure of one run is that run's result
-        # A sweep is hours of runs: a run that fails (a bad world, a fleet that did not
-        # start, or a bug the run uncovers) becomes a row saying what failed where, and the
-        # sweep goes on; the caller's report lists failed rows.
-        failed = dataclasses.replace(
-            _failed(spec, _describe(exc), counter.count),
-            first_warning=counter.first[0] if counter.first else "",
-        )
-        log.warning("%s: run failed", spec, exc_info=True)
-        return RunOutcome(row=failed, iterations=())
-    finally:
-        root.removeHandler(counter)
+    with counting_warnings() as counter:
+        try:
+            with _registered(spec.allocator):
+                run, infos = explore(spec.scenario())
+        except Exception as exc:  # any failure of one run is that run's result
+            # A sweep is hours of runs: a run that fails (a bad world, a fleet that did not
+            # start, or a bug the run uncovers) becomes a row saying what failed where, and
+            # the sweep goes on; the caller's report lists failed rows.
+            failed = dataclasses.replace(
+                _failed(spec, describe(exc), counter.count), first_warning=counter.first
+            )
+            log.warning("%s: run failed", spec, exc_info=True)
+            return RunOutcome(row=failed, iterations=())
     res = run.result
     agents = sorted(res.agents.values(), key=lambda r: r.agent_id)
     summary = run.summary()
@@ -161,15 +107,15 @@ def run_one(spec: RunSpec) -> RunOutcome:
         coverage_floor=coverage["floor"],
         coverage_elevated=coverage["elevated"],
         coverage_total=coverage["total"],
-        iteration_time_median_s=_median(res.iteration_times_s),
-        planning_time_median_s=_median(res.allocation_times_s),
-        allocation_time_median_s=_median(alloc),
-        ip_build_time_median_s=_median(res.build_times_s),
-        ip_solve_time_median_s=_median(res.solve_times_s),
+        iteration_time_median_s=median(res.iteration_times_s),
+        planning_time_median_s=median(res.allocation_times_s),
+        allocation_time_median_s=median(alloc),
+        ip_build_time_median_s=median(res.build_times_s),
+        ip_solve_time_median_s=median(res.solve_times_s),
         wall_time_s=res.wall_time_s,
         warnings=counter.count,
-        stopped=_stopped(res.completed, res.iterations, spec.max_iterations, res.goals_left),
-        first_warning=counter.first[0] if counter.first else "",
+        stopped=stopped(res.completed, res.iterations, spec.max_iterations, res.goals_left),
+        first_warning=counter.first,
     )
     # The planner runs once more than ``progress`` is called (the last plan finds nothing
     # left, or nothing allottable): entry k of the time lists is iteration k's plan.

@@ -23,24 +23,19 @@ from __future__ import annotations
 import math
 import os
 from dataclasses import dataclass, field
-from pathlib import Path
 
 from coordinator.allocation import ALLOCATORS
 from coordinator.teams import TeamError, TeamFormationConfig
-from experiments.allocation_config import parse_counts
 from experiments.errors import ExperimentError
+from experiments.sweep import check_choices, check_sweep, grid
+from experiments.sweep_args import parse_counts
 from sims.comm import CommSpec, CommSpecError
 from sims.scenario import ExploreScenario
-from sims.worlds import elevated_world_names, world_names
 
 __all__ = ["MODES", "RunSpec", "TeamsConfig", "parse_counts"]
 
 #: The compared modes, in the order of every table and plot.
 MODES = ("centralized", "teams", "teams-loss")
-
-
-def _known_world(name: str) -> bool:
-    return name in world_names() or name in elevated_world_names() or Path(name).is_file()
 
 
 @dataclass(frozen=True, slots=True, kw_only=True)
@@ -83,23 +78,8 @@ class TeamsConfig:
     jobs: int = field(default_factory=lambda: os.cpu_count() or 1)
 
     def __post_init__(self) -> None:
-        if not self.worlds:
-            raise ExperimentError("give at least one world")
-        unknown = [w for w in self.worlds if not _known_world(w)]
-        if unknown:
-            raise ExperimentError(
-                f"unknown world(s) {unknown}; built-in worlds: "
-                f"{sorted(world_names() + elevated_world_names())} (or a map/world file)"
-            )
-        if not self.ugvs or min(self.ugvs) < 1:
-            raise ExperimentError(f"UGV counts must be >= 1, got {list(self.ugvs)}")
-        bad = [m for m in self.modes if m not in MODES]
-        if bad or not self.modes:
-            raise ExperimentError(
-                f"unknown mode(s) {bad}; choose from {list(MODES)}"
-                if bad
-                else "give at least one mode"
-            )
+        check_sweep(self)
+        check_choices(self.modes, MODES, "mode")
         try:
             formation = TeamFormationConfig.from_option(self.team_count)
         except TeamError as exc:
@@ -121,12 +101,6 @@ class TeamsConfig:
             raise ExperimentError(
                 f"unknown allocator {self.allocator!r}; choose from {sorted(ALLOCATORS)}"
             )
-        for name in ("runs", "max_iterations", "jobs"):
-            if getattr(self, name) < 1:
-                raise ExperimentError(f"{name} must be >= 1, got {getattr(self, name)}")
-        for name in ("mavs", "furnish"):
-            if getattr(self, name) < 0:
-                raise ExperimentError(f"{name} must be >= 0, got {getattr(self, name)}")
         split = self.team_split_m
         if split is not None and not (math.isfinite(split) and split > 0):
             raise ExperimentError(f"team_split_m must be a finite number > 0, got {split}")
@@ -145,29 +119,23 @@ class TeamsConfig:
 
     def specs(self) -> list[RunSpec]:
         """Every run, seed by seed so that the modes of one setting finish together."""
-        out: list[RunSpec] = []
-        for w in self.worlds:
-            for n in self.ugvs:
-                for s in range(self.runs):
-                    for m in self.modes:
-                        teams, comm = self.mode_settings(m)
-                        out.append(
-                            RunSpec(
-                                world=w,
-                                ugvs=n,
-                                mavs=self.mavs,
-                                mode=m,
-                                teams=teams,
-                                comm=comm,
-                                team_split_m=self.team_split_m,
-                                allocator=self.allocator,
-                                seed=s,
-                                furnish=self.furnish,
-                                max_iterations=self.max_iterations,
-                                report_timeout_s=self.report_timeout_s,
-                            )
-                        )
-        return out
+        return [
+            RunSpec(
+                world=w,
+                ugvs=n,
+                mavs=self.mavs,
+                mode=m,
+                teams=self.mode_settings(m)[0],
+                comm=self.mode_settings(m)[1],
+                team_split_m=self.team_split_m,
+                allocator=self.allocator,
+                seed=s,
+                furnish=self.furnish,
+                max_iterations=self.max_iterations,
+                report_timeout_s=self.report_timeout_s,
+            )
+            for w, n, s, m in grid(self, self.modes)
+        ]
 
 
 @dataclass(frozen=True, slots=True, kw_only=True)
@@ -186,6 +154,11 @@ class RunSpec:
     furnish: int = 0
     max_iterations: int = 1000
     report_timeout_s: float = 2.0
+
+    @property
+    def variant(self) -> str:
+        """What the sweep compares: the mode."""
+        return self.mode
 
     def scenario(self) -> ExploreScenario:
         """The fleet's scenario."""

@@ -4,39 +4,24 @@ from __future__ import annotations
 
 import logging
 import statistics
-import traceback
-from collections.abc import Sequence
-from pathlib import Path
 
-from coordinator.services.run_result import IterationInfo, RunResult
+from coordinator.services.run_result import RunResult
 from coordinator.teams import TeamFormationConfig
+from experiments.sweep_run import (
+    WarningCounter,
+    counting_warnings,
+    describe,
+    explore,
+    median,
+    stopped,
+)
 from experiments.teams_config import RunSpec
 from experiments.teams_rows import IterationRow, RunOutcome, RunRow, Setting
 from sims.comm import CommSpec
-from sims.explore import ExploreRun, scenario_truth
-from sims.fleet import run_in_process
 
 __all__ = ["run_one", "team_counts"]
 
 log = logging.getLogger(__name__)
-
-
-class _Warnings(logging.Handler):
-    """Counts WARNING-or-worse records and keeps the first message."""
-
-    def __init__(self) -> None:
-        super().__init__(logging.WARNING)
-        self.count = 0
-        self.first = ""
-
-    def emit(self, record: logging.LogRecord) -> None:
-        self.count += 1
-        if not self.first:
-            self.first = f"{record.name}: {record.getMessage()}"
-
-
-def _median(values: Sequence[float]) -> float:
-    return float(statistics.median(values)) if values else 0.0
 
 
 def _setting(spec: RunSpec) -> Setting:
@@ -61,14 +46,7 @@ def _split_m(spec: RunSpec) -> float:
     return range_m if range_m is not None else TeamFormationConfig().split_distance_m
 
 
-def _describe(exc: BaseException) -> str:
-    """``Type: message (at file:line in function)`` of the innermost frame that raised."""
-    frames = traceback.extract_tb(exc.__traceback__)
-    where = f" (at {Path(frames[-1].filename).name}:{frames[-1].lineno} in {frames[-1].name})"
-    return f"{type(exc).__name__}: {exc}{where if frames else ''}"
-
-
-def _failed(spec: RunSpec, error: str, counter: _Warnings) -> RunRow:
+def _failed(spec: RunSpec, error: str, counter: WarningCounter) -> RunRow:
     return RunRow(
         **_setting(spec),
         completed=False,
@@ -110,31 +88,16 @@ def team_counts(result: RunResult) -> list[int]:
     return counts
 
 
-def _stopped(result: RunResult, max_iterations: int) -> str:
-    if result.completed:
-        return ""
-    if result.goals_left:
-        return "unallottable"
-    return "max_iterations" if result.iterations >= max_iterations else "ended"
-
-
 def run_one(spec: RunSpec) -> RunOutcome:
     """Run one exploration (in this process) and measure it; a failed run is a row with
     ``error`` set, so one bad run does not end a sweep."""
-    counter = _Warnings()
-    root = logging.getLogger()
-    root.addHandler(counter)
-    infos: list[IterationInfo] = []
-    try:
-        scenario = spec.scenario()
-        truth, surface = scenario_truth(scenario)
-        result = run_in_process(scenario, progress=infos.append)
-    except Exception as exc:  # one failed run is that run's row; the sweep goes on
-        log.warning("%s: run failed", spec, exc_info=True)
-        return RunOutcome(row=_failed(spec, _describe(exc), counter), iterations=())
-    finally:
-        root.removeHandler(counter)
-    run = ExploreRun(scenario=scenario, result=result, truth=truth, surface=surface)
+    with counting_warnings() as counter:
+        try:
+            run, infos = explore(spec.scenario())
+        except Exception as exc:  # one failed run is that run's row; the sweep goes on
+            log.warning("%s: run failed", spec, exc_info=True)
+            return RunOutcome(row=_failed(spec, describe(exc), counter), iterations=())
+    result = run.result
     coverage = run.summary()["coverage"]
     alloc = [b + s for b, s in zip(result.build_times_s, result.solve_times_s, strict=False)]
     total = float(sum(a.distance_m for a in result.agents.values()))
@@ -149,16 +112,18 @@ def run_one(spec: RunSpec) -> RunOutcome:
         distance_per_agent_m=round(total / setting["agents"], 6),
         coverage_floor=coverage["floor"],
         coverage_elevated=coverage["elevated"],
-        allocation_time_median_s=_median(alloc),
-        planning_time_median_s=_median(result.allocation_times_s),
-        iteration_time_median_s=_median(result.iteration_times_s),
+        allocation_time_median_s=median(alloc),
+        planning_time_median_s=median(result.allocation_times_s),
+        iteration_time_median_s=median(result.iteration_times_s),
         team_count_max=max(counts, default=1),
         team_count_mean=round(statistics.fmean(counts), 6) if counts else 1.0,
         teams_final=counts[-1] if counts else 1,
         messages_dropped=int(dropped.get("total", 0)),
         wall_time_s=result.wall_time_s,
         warnings=counter.count,
-        stopped=_stopped(result, spec.max_iterations),
+        stopped=stopped(
+            result.completed, result.iterations, spec.max_iterations, result.goals_left
+        ),
         first_warning=counter.first,
     )
     # Entry k of the time lists is iteration k's plan (the planner runs once more than
