@@ -175,29 +175,3 @@ def test_a_failed_run_is_a_row() -> None:
     assert (row.stopped, row.completed, row.iterations) == ("error", False, 0)
     assert row.error.startswith("MapError: unknown world 'atlantis'")
     assert "(at " in row.error
-
-
-def test_a_worker_ends_when_its_experiment_is_gone() -> None:
-    """A pool worker whose parent is not the experiment (it died: SIGTERM skips the pool's
-    shutdown) exits by itself instead of running on as an orphan."""
-    import subprocess
-    import sys
-    import time
-
-    code = (
-        "import time; from experiments.allocation import _exit_with_parent; "
-        "_exit_with_parent(-1); time.sleep(60)"
-    )
-    started = time.monotonic()
-    done = subprocess.run([sys.executable, "-c", code], timeout=30, check=False)
-    assert done.returncode == 1 and time.monotonic() - started < 20
-
-
-def test_a_run_with_unallottable_goals_says_so() -> None:
-    """The CSV's stopped column names summary.json's reason for goals no allotment takes."""
-    from experiments.allocation_run import _stopped
-
-    assert _stopped(False, 12, 1000, goals_left=3) == "unallottable"
-    assert _stopped(False, 1000, 1000, goals_left=0) == "max_iterations"
-    assert _stopped(False, 12, 1000, goals_left=0) == "ended"
-    assert _stopped(True, 12, 1000, goals_left=0) == ""

@@ -1,0 +1,88 @@
+"""The sweep skeleton the exploration experiments share: grid, checks, pool, parsers."""
+
+from __future__ import annotations
+
+import dataclasses
+import subprocess
+import sys
+import time
+
+import pytest
+
+from experiments.errors import ExperimentError
+from experiments.sweep import check_choices, grid, run_sweep
+from experiments.sweep_args import parse_names
+from experiments.sweep_run import stopped
+
+
+@dataclasses.dataclass(frozen=True, slots=True, kw_only=True)
+class _Spec:
+    world: str
+    ugvs: int
+    seed: int
+    variant: str
+
+
+@dataclasses.dataclass(frozen=True, slots=True, kw_only=True)
+class _Grid:
+    worlds: tuple[str, ...] = ("b", "a")
+    ugvs: tuple[int, ...] = (2, 3)
+    mavs: int = 0
+    runs: int = 2
+    furnish: int = 0
+    max_iterations: int = 1
+    jobs: int = 1
+
+
+def test_grid_runs_seed_by_seed() -> None:
+    """The grid is world x UGVs x seed x variant, the variants of one seed together."""
+    cells = list(grid(_Grid(), ("y", "x")))
+    assert len(cells) == 2 * 2 * 2 * 2
+    assert cells[:3] == [("b", 2, 0, "y"), ("b", 2, 0, "x"), ("b", 2, 1, "y")]
+
+
+def test_results_are_sorted_by_world_ugvs_variant_seed() -> None:
+    """Results come back by world and variant in grid order, then UGVs and seed."""
+    specs = [_Spec(world=w, ugvs=n, seed=s, variant=v) for w, n, s, v in grid(_Grid(), "yx")]
+    seen: list[_Spec] = []
+    got = run_sweep(specs, lambda s: s, jobs=1, progress=seen.append)
+    assert seen == specs
+    assert [(s.world, s.ugvs, s.variant, s.seed) for s in got[:3]] == [
+        ("b", 2, "y", 0),
+        ("b", 2, "y", 1),
+        ("b", 2, "x", 0),
+    ]
+    assert got[-1] == _Spec(world="a", ugvs=3, seed=1, variant="x")
+
+
+def test_unknown_choice_names_the_choices() -> None:
+    """An unknown variant is refused with the names to choose from."""
+    with pytest.raises(ExperimentError, match=r"unknown mode\(s\) \['z'\]; choose from \['x'\]"):
+        check_choices(("x", "z"), ("x",), "mode")
+
+
+def test_parse_names_keeps_order_and_drops_repeats() -> None:
+    """A comma list gives its names stripped, in order, each once."""
+    assert parse_names(" ip, nearest,ip ,", "allocator") == ("ip", "nearest")
+    with pytest.raises(ExperimentError, match="give at least one world"):
+        parse_names(" , ", "world")
+
+
+def test_a_worker_ends_when_its_experiment_is_gone() -> None:
+    """A pool worker whose parent is not the experiment (it died: SIGTERM skips the pool's
+    shutdown) exits by itself instead of running on as an orphan."""
+    code = (
+        "import time; from experiments.sweep import _exit_with_parent; "
+        "_exit_with_parent(-1); time.sleep(60)"
+    )
+    started = time.monotonic()
+    done = subprocess.run([sys.executable, "-c", code], timeout=30, check=False)
+    assert done.returncode == 1 and time.monotonic() - started < 20
+
+
+def test_a_run_with_unallottable_goals_says_so() -> None:
+    """The CSV's stopped column names summary.json's reason for goals no allotment takes."""
+    assert stopped(False, 12, 1000, goals_left=3) == "unallottable"
+    assert stopped(False, 1000, 1000, goals_left=0) == "max_iterations"
+    assert stopped(False, 12, 1000, goals_left=0) == "ended"
+    assert stopped(True, 12, 1000, goals_left=0) == ""
