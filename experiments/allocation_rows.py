@@ -3,24 +3,29 @@
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import TypedDict
+
+from experiments.sweep_rows import Outcome, SettingColumns, SettingRow
 
 __all__ = ["IterationRow", "RunOutcome", "RunRow", "Setting"]
 
 
-class Setting(TypedDict):
+class Setting(SettingColumns):
     """The columns that name a run's setting, first in every row of the experiment."""
 
-    world: str
-    ugvs: int
-    mavs: int
-    agents: int
     allocator: str
     seed: int
 
 
 @dataclass(frozen=True, slots=True, kw_only=True)
-class RunRow:
+class _SettingRow(SettingRow):
+    """The fields of :class:`Setting`, first in every row."""
+
+    allocator: str
+    seed: int
+
+
+@dataclass(frozen=True, slots=True, kw_only=True)
+class RunRow(_SettingRow):
     """One run: the CSV row (times are the medians over the run's iterations).
 
     ``agent_distances_m`` is ``id=metres`` per agent, ``;``-separated. ``stopped`` is why a
@@ -31,12 +36,6 @@ class RunRow:
     logged during the run and ``first_warning`` is the first (logger: message).
     """
 
-    world: str
-    ugvs: int
-    mavs: int
-    agents: int
-    allocator: str
-    seed: int
     completed: bool
     iterations: int
     total_distance_m: float
@@ -60,19 +59,13 @@ class RunRow:
 
 
 @dataclass(frozen=True, slots=True, kw_only=True)
-class IterationRow:
+class IterationRow(_SettingRow):
     """One iteration of one run: Fig. 4(g)'s time against the number of frontiers.
 
     ``frontiers`` is the number of floor frontiers (clusters of frontier cells) the
     coordinator saw in that iteration; the allocator's times are its model build and solve.
     """
 
-    world: str
-    ugvs: int
-    mavs: int
-    agents: int
-    allocator: str
-    seed: int
     iteration: int
     frontiers: int
     allocation_time_s: float
@@ -83,8 +76,5 @@ class IterationRow:
 
 
 @dataclass(frozen=True, slots=True, kw_only=True)
-class RunOutcome:
+class RunOutcome(Outcome[RunRow, IterationRow]):
     """What a worker sends back for one run."""
-
-    row: RunRow
-    iterations: tuple[IterationRow, ...]

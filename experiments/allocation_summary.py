@@ -9,40 +9,30 @@ average distance traveled by an agent reduced by 10-15%"). Failed runs (``stoppe
 
 from __future__ import annotations
 
-import statistics
 from collections.abc import Iterable, Sequence
 
 from experiments.allocation_rows import RunRow
+from experiments.sweep_summary import by_setting, by_variant, fmt, mean, ran, ratio, std, text_table
 
 __all__ = ["TARGET_RATIO", "compare", "report", "summarise"]
 
 #: Issue 10: ip's mean total distance at least 10% below incremental's.
 TARGET_RATIO = 0.90
+_DISTANCE = "total_distance_m"
 
 
-def _ran(rows: Iterable[RunRow]) -> list[RunRow]:
-    return [r for r in rows if r.stopped != "error"]
-
-
-def _mean(values: Sequence[float]) -> float:
-    return statistics.fmean(values) if values else float("nan")
-
-
-def _std(values: Sequence[float]) -> float:
-    return statistics.stdev(values) if len(values) > 1 else 0.0
+def _allocator(row: RunRow) -> str:
+    return row.allocator
 
 
 def summarise(rows: Iterable[RunRow]) -> list[dict[str, object]]:
     """Mean and standard deviation over seeds per (world, UGVs, allocator), in row order."""
-    groups: dict[tuple[str, int, str], list[RunRow]] = {}
-    for r in rows:
-        groups.setdefault((r.world, r.ugvs, r.allocator), []).append(r)
     out: list[dict[str, object]] = []
-    for (world, ugvs, allocator), grp in groups.items():
-        ran = _ran(grp)
-        per_agent = [r.distance_per_agent_m for r in ran]
-        total = [r.total_distance_m for r in ran]
-        elevated = [r.coverage_elevated for r in ran if r.coverage_elevated is not None]
+    for (world, ugvs, allocator), grp in by_variant(rows, _allocator).items():
+        ok = ran(grp)
+        per_agent = [r.distance_per_agent_m for r in ok]
+        total = [r.total_distance_m for r in ok]
+        elevated = [r.coverage_elevated for r in ok if r.coverage_elevated is not None]
         out.append(
             {
                 "world": world,
@@ -51,34 +41,27 @@ def summarise(rows: Iterable[RunRow]) -> list[dict[str, object]]:
                 "agents": grp[0].agents,
                 "allocator": allocator,
                 "runs": len(grp),
-                "failed": len(grp) - len(ran),
-                "completed": sum(r.completed for r in ran),
-                "total_distance_m_mean": _mean(total),
-                "total_distance_m_std": _std(total),
-                "distance_per_agent_m_mean": _mean(per_agent),
-                "distance_per_agent_m_std": _std(per_agent),
-                "iterations_mean": _mean([r.iterations for r in ran]),
+                "failed": len(grp) - len(ok),
+                "completed": sum(r.completed for r in ok),
+                "total_distance_m_mean": mean(total),
+                "total_distance_m_std": std(total),
+                "distance_per_agent_m_mean": mean(per_agent),
+                "distance_per_agent_m_std": std(per_agent),
+                "iterations_mean": mean([r.iterations for r in ok]),
                 "coverage_floor_min": min(
-                    (r.coverage_floor for r in ran if r.coverage_floor is not None),
+                    (r.coverage_floor for r in ok if r.coverage_floor is not None),
                     default=None,
                 ),
-                "coverage_elevated_mean": _mean(elevated) if elevated else None,
+                "coverage_elevated_mean": mean(elevated) if elevated else None,
                 "coverage_elevated_min": min(elevated, default=None),
-                "iteration_time_median_s_mean": _mean([r.iteration_time_median_s for r in ran]),
-                "planning_time_median_s_mean": _mean([r.planning_time_median_s for r in ran]),
-                "allocation_time_median_s_mean": _mean([r.allocation_time_median_s for r in ran]),
-                "ip_build_time_median_s_mean": _mean([r.ip_build_time_median_s for r in ran]),
-                "ip_solve_time_median_s_mean": _mean([r.ip_solve_time_median_s for r in ran]),
+                "iteration_time_median_s_mean": mean([r.iteration_time_median_s for r in ok]),
+                "planning_time_median_s_mean": mean([r.planning_time_median_s for r in ok]),
+                "allocation_time_median_s_mean": mean([r.allocation_time_median_s for r in ok]),
+                "ip_build_time_median_s_mean": mean([r.ip_build_time_median_s for r in ok]),
+                "ip_solve_time_median_s_mean": mean([r.ip_solve_time_median_s for r in ok]),
             }
         )
     return out
-
-
-def _ratio(num: list[RunRow], den: list[RunRow]) -> float | None:
-    if not num or not den:
-        return None
-    d = _mean([r.total_distance_m for r in den])
-    return _mean([r.total_distance_m for r in num]) / d if d > 0 else None
 
 
 def _wins(num: list[RunRow], den: list[RunRow]) -> str:
@@ -92,40 +75,27 @@ def compare(rows: Iterable[RunRow]) -> list[dict[str, object]]:
     """Per (world, UGVs): every allocator's mean total distance, the ip/incremental ratio
     (``ratio_ip_incremental``; None without both), the seeds ip won, completion, and the
     relaxed ratios of Fig. 4(h)-(i) when those variants ran."""
-    groups: dict[tuple[str, int], dict[str, list[RunRow]]] = {}
-    for r in rows:
-        groups.setdefault((r.world, r.ugvs), {}).setdefault(r.allocator, []).append(r)
     out: list[dict[str, object]] = []
-    for (world, ugvs), by_alloc in groups.items():
-        ran = {a: _ran(g) for a, g in by_alloc.items()}
+    for (world, ugvs), by_alloc in by_setting(rows, _allocator).items():
+        done = {a: ran(g) for a, g in by_alloc.items()}
         first = next(iter(by_alloc.values()))[0]
         row: dict[str, object] = {"world": world, "ugvs": ugvs, "agents": first.agents}
-        for allocator, grp in ran.items():
-            row[f"{allocator}_m"] = _mean([r.total_distance_m for r in grp])
-        ip, inc = ran.get("ip", []), ran.get("incremental", [])
-        ratio = _ratio(ip, inc)
-        row["ratio_ip_incremental"] = ratio
+        for allocator, grp in done.items():
+            row[f"{allocator}_m"] = mean([r.total_distance_m for r in grp])
+        ip, inc = done.get("ip", []), done.get("incremental", [])
+        ip_ratio = ratio(ip, inc, _DISTANCE)
+        row["ratio_ip_incremental"] = ip_ratio
         row["ip_wins"] = _wins(ip, inc) if ip and inc else ""
-        row["target_met"] = None if ratio is None else ratio <= TARGET_RATIO
+        row["target_met"] = None if ip_ratio is None else ip_ratio <= TARGET_RATIO
         row["all_completed"] = all(r.completed for grp in by_alloc.values() for r in grp)
-        if "ip-relaxed" in ran:
-            row["ratio_ip_relaxed_ip"] = _ratio(ran["ip-relaxed"], ip)
-        if "incremental-relaxed" in ran and "ip-relaxed" in ran:
-            row["ratio_ip_incremental_relaxed"] = _ratio(
-                ran["ip-relaxed"], ran["incremental-relaxed"]
+        if "ip-relaxed" in done:
+            row["ratio_ip_relaxed_ip"] = ratio(done["ip-relaxed"], ip, _DISTANCE)
+        if "incremental-relaxed" in done and "ip-relaxed" in done:
+            row["ratio_ip_incremental_relaxed"] = ratio(
+                done["ip-relaxed"], done["incremental-relaxed"], _DISTANCE
             )
         out.append(row)
     return out
-
-
-def _fmt(value: object) -> str:
-    if value is None:
-        return "-"
-    if isinstance(value, bool):
-        return "yes" if value else "NO"
-    if isinstance(value, float):
-        return f"{value:.3f}" if abs(value) < 10 else f"{value:.1f}"
-    return str(value)
 
 
 def report(rows: Sequence[RunRow]) -> str:
@@ -135,11 +105,9 @@ def report(rows: Sequence[RunRow]) -> str:
     cols = ["world", "ugvs", "agents"] + [f"{a}_m" for a in allocators]
     cols += ["ratio_ip_incremental", "ip_wins", "target_met", "all_completed"]
     cols += [c for c in ("ratio_ip_relaxed_ip", "ratio_ip_incremental_relaxed") if c in table[0]]
-    cells = [[_fmt(t.get(c)) for c in cols] for t in table]
+    cells = [[fmt(t.get(c)) for c in cols] for t in table]
     heads = [c.removesuffix("_m") + (" [m]" if c.endswith("_m") else "") for c in cols]
-    widths = [max(len(h), *(len(r[i]) for r in cells)) for i, h in enumerate(heads)]
-    lines = ["  ".join(h.ljust(w) for h, w in zip(heads, widths, strict=True))]
-    lines += ["  ".join(v.ljust(w) for v, w in zip(r, widths, strict=True)) for r in cells]
+    lines = text_table(heads, cells)
     lines.append(
         f"mean total distance per allocator over seeds; target: ip / incremental <= "
         f"{TARGET_RATIO:.2f} (ip_wins: seeds where ip drove less)"

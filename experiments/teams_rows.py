@@ -3,18 +3,15 @@
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import TypedDict
+
+from experiments.sweep_rows import Outcome, SettingColumns, SettingRow
 
 __all__ = ["IterationRow", "RunOutcome", "RunRow", "Setting"]
 
 
-class Setting(TypedDict):
+class Setting(SettingColumns):
     """The columns that name a run's setting, first in every row of the experiment."""
 
-    world: str
-    ugvs: int
-    mavs: int
-    agents: int
     mode: str
     teams: str
     comm: str
@@ -23,7 +20,18 @@ class Setting(TypedDict):
 
 
 @dataclass(frozen=True, slots=True, kw_only=True)
-class RunRow:
+class _SettingRow(SettingRow):
+    """The fields of :class:`Setting`, first in every row."""
+
+    mode: str
+    teams: str
+    comm: str
+    team_split_m: float
+    seed: int
+
+
+@dataclass(frozen=True, slots=True, kw_only=True)
+class RunRow(_SettingRow):
     """One run: the CSV row (times are medians over the run's iterations).
 
     ``allocation_time_median_s`` is the allocator's model build plus solve per iteration,
@@ -37,15 +45,6 @@ class RunRow:
     why); ``warnings`` counts the WARNING records logged during the run.
     """
 
-    world: str
-    ugvs: int
-    mavs: int
-    agents: int
-    mode: str
-    teams: str
-    comm: str
-    team_split_m: float
-    seed: int
     completed: bool
     iterations: int
     total_distance_m: float
@@ -67,18 +66,9 @@ class RunRow:
 
 
 @dataclass(frozen=True, slots=True, kw_only=True)
-class IterationRow:
+class IterationRow(_SettingRow):
     """One iteration of one run: its teams, frontiers and times (Fig. 5(b) per iteration)."""
 
-    world: str
-    ugvs: int
-    mavs: int
-    agents: int
-    mode: str
-    teams: str
-    comm: str
-    team_split_m: float
-    seed: int
     iteration: int
     team_count: int
     frontiers: int
@@ -88,8 +78,5 @@ class IterationRow:
 
 
 @dataclass(frozen=True, slots=True, kw_only=True)
-class RunOutcome:
+class RunOutcome(Outcome[RunRow, IterationRow]):
     """What a worker sends back for one run."""
-
-    row: RunRow
-    iterations: tuple[IterationRow, ...]

@@ -9,10 +9,9 @@ overhead of teams that cannot share their maps, and Fig. 5(b), computation time.
 
 from __future__ import annotations
 
-import math
-import statistics
 from collections.abc import Iterable, Sequence
 
+from experiments.sweep_summary import by_setting, by_variant, fmt, mean, ran, ratio, std, text_table
 from experiments.teams_rows import RunRow
 
 __all__ = ["compare", "report", "summarise"]
@@ -20,28 +19,17 @@ __all__ = ["compare", "report", "summarise"]
 BASELINE = "centralized"
 
 
-def _ran(rows: Iterable[RunRow]) -> list[RunRow]:
-    return [r for r in rows if r.stopped != "error"]
-
-
-def _mean(values: Sequence[float]) -> float:
-    return statistics.fmean(values) if values else float("nan")
-
-
-def _std(values: Sequence[float]) -> float:
-    return statistics.stdev(values) if len(values) > 1 else 0.0
+def _mode(row: RunRow) -> str:
+    return row.mode
 
 
 def summarise(rows: Iterable[RunRow]) -> list[dict[str, object]]:
     """Mean and standard deviation over seeds per (world, UGVs, mode), in row order."""
-    groups: dict[tuple[str, int, str], list[RunRow]] = {}
-    for r in rows:
-        groups.setdefault((r.world, r.ugvs, r.mode), []).append(r)
     out: list[dict[str, object]] = []
-    for (world, ugvs, mode), grp in groups.items():
-        ran = _ran(grp)
-        total = [r.total_distance_m for r in ran]
-        alloc = [r.allocation_time_median_s for r in ran]
+    for (world, ugvs, mode), grp in by_variant(rows, _mode).items():
+        ok = ran(grp)
+        total = [r.total_distance_m for r in ok]
+        alloc = [r.allocation_time_median_s for r in ok]
         out.append(
             {
                 "world": world,
@@ -52,32 +40,25 @@ def summarise(rows: Iterable[RunRow]) -> list[dict[str, object]]:
                 "teams": grp[0].teams,
                 "comm": grp[0].comm,
                 "runs": len(grp),
-                "failed": len(grp) - len(ran),
-                "completed": sum(r.completed for r in ran),
-                "total_distance_m_mean": _mean(total),
-                "total_distance_m_std": _std(total),
-                "distance_per_agent_m_mean": _mean([r.distance_per_agent_m for r in ran]),
-                "iterations_mean": _mean([r.iterations for r in ran]),
+                "failed": len(grp) - len(ok),
+                "completed": sum(r.completed for r in ok),
+                "total_distance_m_mean": mean(total),
+                "total_distance_m_std": std(total),
+                "distance_per_agent_m_mean": mean([r.distance_per_agent_m for r in ok]),
+                "iterations_mean": mean([r.iterations for r in ok]),
                 "coverage_floor_min": min(
-                    (r.coverage_floor for r in ran if r.coverage_floor is not None),
+                    (r.coverage_floor for r in ok if r.coverage_floor is not None),
                     default=None,
                 ),
-                "allocation_time_median_s_mean": _mean(alloc),
-                "allocation_time_median_s_std": _std(alloc),
-                "planning_time_median_s_mean": _mean([r.planning_time_median_s for r in ran]),
-                "team_count_mean": _mean([r.team_count_mean for r in ran]),
-                "team_count_max": max((r.team_count_max for r in ran), default=0),
-                "messages_dropped_mean": _mean([r.messages_dropped for r in ran]),
+                "allocation_time_median_s_mean": mean(alloc),
+                "allocation_time_median_s_std": std(alloc),
+                "planning_time_median_s_mean": mean([r.planning_time_median_s for r in ok]),
+                "team_count_mean": mean([r.team_count_mean for r in ok]),
+                "team_count_max": max((r.team_count_max for r in ok), default=0),
+                "messages_dropped_mean": mean([r.messages_dropped for r in ok]),
             }
         )
     return out
-
-
-def _ratio(num: list[RunRow], den: list[RunRow], field: str) -> float | None:
-    if not num or not den:
-        return None
-    d = _mean([float(getattr(r, field)) for r in den])
-    return _mean([float(getattr(r, field)) for r in num]) / d if d > 0 else None
 
 
 def compare(rows: Iterable[RunRow]) -> list[dict[str, object]]:
@@ -89,48 +70,33 @@ def compare(rows: Iterable[RunRow]) -> list[dict[str, object]]:
     of the modes of the whole table."""
     all_rows = list(rows)
     modes = list(dict.fromkeys(r.mode for r in all_rows))
-    groups: dict[tuple[str, int], dict[str, list[RunRow]]] = {}
-    for r in all_rows:
-        groups.setdefault((r.world, r.ugvs), {}).setdefault(r.mode, []).append(r)
     out: list[dict[str, object]] = []
-    for (world, ugvs), by_mode in groups.items():
+    for (world, ugvs), by_mode in by_setting(all_rows, _mode).items():
         first = next(iter(by_mode.values()))[0]
-        ran = {m: _ran(by_mode.get(m, [])) for m in modes}
-        base = ran.get(BASELINE, [])
+        done = {m: ran(by_mode.get(m, [])) for m in modes}
+        base = done.get(BASELINE, [])
         row: dict[str, object] = {"world": world, "ugvs": ugvs, "agents": first.agents}
         for mode in modes:
-            grp = ran[mode]
-            row[f"{mode}_m"] = _mean([r.total_distance_m for r in grp]) if grp else None
+            grp = done[mode]
+            row[f"{mode}_m"] = mean([r.total_distance_m for r in grp]) if grp else None
         for mode in modes:
-            grp = ran[mode]
+            grp = done[mode]
             row[f"{mode}_alloc_s"] = (
-                _mean([r.allocation_time_median_s for r in grp]) if grp else None
+                mean([r.allocation_time_median_s for r in grp]) if grp else None
             )
         for mode in modes:
             if mode != BASELINE:
-                row[f"{mode}_distance_ratio"] = _ratio(ran[mode], base, "total_distance_m")
+                row[f"{mode}_distance_ratio"] = ratio(done[mode], base, "total_distance_m")
         for mode in modes:
             if mode != BASELINE:
-                row[f"{mode}_time_ratio"] = _ratio(ran[mode], base, "allocation_time_median_s")
+                row[f"{mode}_time_ratio"] = ratio(done[mode], base, "allocation_time_median_s")
         for mode in modes:
             if mode != BASELINE:
-                grp = ran[mode]
-                row[f"{mode}_team_count"] = _mean([r.team_count_mean for r in grp]) if grp else None
+                grp = done[mode]
+                row[f"{mode}_team_count"] = mean([r.team_count_mean for r in grp]) if grp else None
         row["all_completed"] = all(r.completed for grp in by_mode.values() for r in grp)
         out.append(row)
     return out
-
-
-def _fmt(value: object) -> str:
-    if value is None:
-        return "-"
-    if isinstance(value, bool):
-        return "yes" if value else "NO"
-    if isinstance(value, float):
-        if math.isnan(value):  # no run of that mode ran
-            return "-"
-        return f"{value:.3f}" if abs(value) < 10 else f"{value:.1f}"
-    return str(value)
 
 
 def _ms(value: object) -> object:
@@ -156,11 +122,9 @@ def report(rows: Sequence[RunRow]) -> str:
                 .replace("_team_count", " teams")
             )
     cells = [
-        [_fmt(_ms(t.get(c)) if c.endswith("_alloc_s") else t.get(c)) for c in cols] for t in table
+        [fmt(_ms(t.get(c)) if c.endswith("_alloc_s") else t.get(c)) for c in cols] for t in table
     ]
-    widths = [max(len(h), *(len(r[i]) for r in cells)) for i, h in enumerate(heads)]
-    lines = ["  ".join(h.ljust(w) for h, w in zip(heads, widths, strict=True))]
-    lines += ["  ".join(v.ljust(w) for v, w in zip(r, widths, strict=True)) for r in cells]
+    lines = text_table(heads, cells)
     lines.append(
         "mean over seeds of the total distance and of the median allocation time (IP build + "
         "solve, summed over teams) per iteration; dist/c and time/c: ratio to centralized "

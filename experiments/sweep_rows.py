@@ -1,0 +1,42 @@
+"""The columns every sweep's rows begin with, and what a worker sends back for one run.
+
+Each experiment's rows (:mod:`experiments.allocation_rows`, :mod:`experiments.teams_rows`)
+add the columns of what it compares, then their own; CSV column order is field order.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Generic, TypedDict, TypeVar
+
+__all__ = ["Outcome", "SettingColumns", "SettingRow"]
+
+R = TypeVar("R")
+It = TypeVar("It")
+
+
+class SettingColumns(TypedDict):
+    """The first columns of every row: where the run went and with how many agents."""
+
+    world: str
+    ugvs: int
+    mavs: int
+    agents: int
+
+
+@dataclass(frozen=True, slots=True, kw_only=True)
+class SettingRow:
+    """The fields of :class:`SettingColumns`, first in every row (agents: UGVs + MAVs)."""
+
+    world: str
+    ugvs: int
+    mavs: int
+    agents: int
+
+
+@dataclass(frozen=True, slots=True, kw_only=True)
+class Outcome(Generic[R, It]):
+    """What a worker sends back for one run: its row and one row per iteration."""
+
+    row: R
+    iterations: tuple[It, ...]
