@@ -22,6 +22,7 @@ from cli.experiment_sweep import (
     add_pool_arguments,
     add_run_arguments,
     run_sweep_command,
+    sweep_settings,
 )
 from experiments.allocation import run_experiment
 from experiments.allocation_config import AllocationConfig, allocator_names
@@ -33,7 +34,7 @@ from experiments.plots.allocation import (
     plot_time,
     plot_time_vs_frontiers,
 )
-from experiments.sweep_args import parse_counts, parse_names
+from experiments.sweep_args import parse_names
 from sims.worlds import elevated_world_names
 
 __all__ = ["PROG", "config_from_args", "register", "run"]
@@ -77,14 +78,7 @@ def config_from_args(args: argparse.Namespace) -> AllocationConfig:
         ExperimentError: a bad range, count, world or allocator.
     """
     return AllocationConfig(
-        worlds=parse_names(args.worlds, "world"),
-        ugvs=parse_counts(args.ugv, "--ugv"),
-        mavs=args.mav,
-        runs=args.runs,
-        allocators=parse_names(args.allocators, "allocator"),
-        furnish=args.furnish,
-        max_iterations=args.max_iterations,
-        jobs=args.jobs,
+        **sweep_settings(args), allocators=parse_names(args.allocators, "allocator")
     )
 
 

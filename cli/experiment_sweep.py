@@ -13,21 +13,24 @@ import os
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Generic, Protocol, TypeVar
+from typing import Generic, Protocol, TypedDict, TypeVar
 
 from cli.common import USER_ERRORS, check_out_dir, fail
 from coordinator.errors import CoordinatorError
 from experiments.errors import ExperimentError
+from experiments.sweep_args import parse_counts, parse_names
 from experiments.tables import as_dicts, write_rows
 from sims.errors import SimError
 
 __all__ = [
     "ERRORS",
     "SweepCommand",
+    "SweepSettings",
     "add_grid_arguments",
     "add_pool_arguments",
     "add_run_arguments",
     "run_sweep_command",
+    "sweep_settings",
 ]
 
 #: What a sweep command reports as a user error (exit 2).
@@ -63,6 +66,35 @@ def add_pool_arguments(p: argparse.ArgumentParser, *, out: Path) -> None:
     )
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
     p.add_argument("--out", type=Path, default=out, help="folder for results")
+
+
+class SweepSettings(TypedDict):
+    """The config fields the shared flags set (:class:`experiments.sweep.SweepConfig`)."""
+
+    worlds: tuple[str, ...]
+    ugvs: tuple[int, ...]
+    mavs: int
+    runs: int
+    furnish: int
+    max_iterations: int
+    jobs: int
+
+
+def sweep_settings(args: argparse.Namespace) -> SweepSettings:
+    """What the shared flags say.
+
+    Raises:
+        ExperimentError: no world, or a bad UGV range or count.
+    """
+    return SweepSettings(
+        worlds=parse_names(args.worlds, "world"),
+        ugvs=parse_counts(args.ugv, "--ugv"),
+        mavs=args.mav,
+        runs=args.runs,
+        furnish=args.furnish,
+        max_iterations=args.max_iterations,
+        jobs=args.jobs,
+    )
 
 
 class _Row(Protocol):

@@ -23,10 +23,11 @@ from cli.experiment_sweep import (
     add_pool_arguments,
     add_run_arguments,
     run_sweep_command,
+    sweep_settings,
 )
 from cli.flags import add_quick
 from experiments.plots.teams import plot_distance, plot_time, plot_time_per_iteration
-from experiments.sweep_args import parse_counts, parse_names
+from experiments.sweep_args import parse_names
 from experiments.teams import run_experiment
 from experiments.teams_config import MODES, TeamsConfig
 from experiments.teams_rows import IterationRow, RunRow
@@ -94,19 +95,13 @@ def config_from_args(args: argparse.Namespace) -> TeamsConfig:
         ExperimentError: a bad range, count, world, mode, team count or comm string.
     """
     return TeamsConfig(
-        worlds=parse_names(args.worlds, "world"),
-        ugvs=parse_counts(args.ugv, "--ugv"),
-        mavs=args.mav,
-        runs=args.runs,
+        **sweep_settings(args),
         modes=parse_names(args.modes, "mode"),
         team_count=args.team_count,
         lossy_comm=args.lossy_comm,
         team_split_m=args.team_split_m,
         allocator=args.allocator,
-        furnish=args.furnish,
-        max_iterations=args.max_iterations,
         report_timeout_s=args.report_timeout_s,
-        jobs=args.jobs,
     )
 
 

@@ -12,9 +12,8 @@ from collections.abc import Callable
 from dataclasses import dataclass, field
 
 from coordinator.allocation import ALLOCATORS, Allocator, IncrementalAllocator, IpAllocator
-from experiments.sweep import check_choices, check_sweep, grid
+from experiments.sweep import RunSpecBase, check_choices, check_sweep, grid
 from experiments.sweep_args import parse_counts
-from sims.scenario import ExploreScenario
 
 __all__ = [
     "VARIANTS",
@@ -82,30 +81,10 @@ class AllocationConfig:
 
 
 @dataclass(frozen=True, slots=True, kw_only=True)
-class RunSpec:
-    """One run of the sweep."""
-
-    world: str
-    ugvs: int
-    mavs: int
-    allocator: str
-    seed: int
-    furnish: int = 0
-    max_iterations: int = 1000
+class RunSpec(RunSpecBase):
+    """One run of the sweep (its scenario names the allocator, a variant included)."""
 
     @property
     def variant(self) -> str:
         """What the sweep compares: the allocator."""
         return self.allocator
-
-    def scenario(self) -> ExploreScenario:
-        """The fleet's scenario (the allocator by name, a variant included)."""
-        return ExploreScenario(
-            world=self.world,
-            ugvs=self.ugvs,
-            mavs=self.mavs,
-            allocator=self.allocator,
-            seed=self.seed,
-            furnish=self.furnish,
-            max_iterations=self.max_iterations,
-        )

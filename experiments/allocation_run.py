@@ -14,6 +14,7 @@ from contextlib import contextmanager
 from coordinator.allocation import ALLOCATORS
 from experiments.allocation_config import VARIANTS, RunSpec
 from experiments.allocation_rows import IterationRow, RunOutcome, RunRow, Setting
+from experiments.sweep_rows import setting_columns
 from experiments.sweep_run import counting_warnings, describe, explore, median, stopped
 
 __all__ = ["run_one"]
@@ -37,14 +38,7 @@ def _registered(name: str) -> Iterator[None]:
 
 def _setting(spec: RunSpec) -> Setting:
     """The columns naming the run's setting (agents: UGVs + MAVs)."""
-    return Setting(
-        world=spec.world,
-        ugvs=spec.ugvs,
-        mavs=spec.mavs,
-        agents=spec.ugvs + spec.mavs,
-        allocator=spec.allocator,
-        seed=spec.seed,
-    )
+    return Setting(**setting_columns(spec), allocator=spec.allocator, seed=spec.seed)
 
 
 def _failed(spec: RunSpec, error: str, warnings: int) -> RunRow:

@@ -14,6 +14,7 @@ import threading
 import time
 from collections.abc import Callable, Iterator, Sequence
 from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wait
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Protocol, TypeVar
 
@@ -22,6 +23,7 @@ from sims.scenario import ExploreScenario, scenario_world
 from sims.worlds import elevated_world_names, world_names
 
 __all__ = [
+    "RunSpecBase",
     "SweepConfig",
     "SweepSpec",
     "check_choices",
@@ -65,6 +67,31 @@ class SweepSpec(Protocol):
     def seed(self) -> int: ...
     @property
     def variant(self) -> str: ...
+
+
+@dataclass(frozen=True, slots=True, kw_only=True)
+class RunSpecBase:
+    """What every run of a sweep sets: its world, fleet, allocator, seed and caps."""
+
+    world: str
+    ugvs: int
+    mavs: int
+    allocator: str = "ip"
+    seed: int = 0
+    furnish: int = 0
+    max_iterations: int = 1000
+
+    def scenario(self) -> ExploreScenario:
+        """The fleet's scenario (the allocator by name)."""
+        return ExploreScenario(
+            world=self.world,
+            ugvs=self.ugvs,
+            mavs=self.mavs,
+            allocator=self.allocator,
+            seed=self.seed,
+            furnish=self.furnish,
+            max_iterations=self.max_iterations,
+        )
 
 
 S = TypeVar("S", bound=SweepSpec)

@@ -7,9 +7,9 @@ add the columns of what it compares, then their own; CSV column order is field o
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Generic, TypedDict, TypeVar
+from typing import Generic, Protocol, TypedDict, TypeVar
 
-__all__ = ["Outcome", "SettingColumns", "SettingRow"]
+__all__ = ["Outcome", "SettingColumns", "SettingRow", "setting_columns"]
 
 R = TypeVar("R")
 It = TypeVar("It")
@@ -22,6 +22,22 @@ class SettingColumns(TypedDict):
     ugvs: int
     mavs: int
     agents: int
+
+
+class _Spec(Protocol):
+    @property
+    def world(self) -> str: ...
+    @property
+    def ugvs(self) -> int: ...
+    @property
+    def mavs(self) -> int: ...
+
+
+def setting_columns(spec: _Spec) -> SettingColumns:
+    """The first columns of a run's rows (agents: UGVs + MAVs)."""
+    return SettingColumns(
+        world=spec.world, ugvs=spec.ugvs, mavs=spec.mavs, agents=spec.ugvs + spec.mavs
+    )
 
 
 @dataclass(frozen=True, slots=True, kw_only=True)

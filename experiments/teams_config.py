@@ -20,6 +20,7 @@ machine): average them over seeds rather than compare single runs.
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import os
 from dataclasses import dataclass, field
@@ -27,7 +28,7 @@ from dataclasses import dataclass, field
 from coordinator.allocation import ALLOCATORS
 from coordinator.teams import TeamError, TeamFormationConfig
 from experiments.errors import ExperimentError
-from experiments.sweep import check_choices, check_sweep, grid
+from experiments.sweep import RunSpecBase, check_choices, check_sweep, grid
 from experiments.sweep_args import parse_counts
 from sims.comm import CommSpec, CommSpecError
 from sims.scenario import ExploreScenario
@@ -139,20 +140,13 @@ class TeamsConfig:
 
 
 @dataclass(frozen=True, slots=True, kw_only=True)
-class RunSpec:
-    """One run of the sweep."""
+class RunSpec(RunSpecBase):
+    """One run of the sweep: a mode is its ``teams`` and ``comm``."""
 
-    world: str
-    ugvs: int
-    mavs: int
     mode: str
     teams: str
     comm: str
     team_split_m: float | None = None
-    allocator: str = "ip"
-    seed: int = 0
-    furnish: int = 0
-    max_iterations: int = 1000
     report_timeout_s: float = 2.0
 
     @property
@@ -162,14 +156,8 @@ class RunSpec:
 
     def scenario(self) -> ExploreScenario:
         """The fleet's scenario."""
-        return ExploreScenario(
-            world=self.world,
-            ugvs=self.ugvs,
-            mavs=self.mavs,
-            allocator=self.allocator,
-            seed=self.seed,
-            furnish=self.furnish,
-            max_iterations=self.max_iterations,
+        return dataclasses.replace(
+            RunSpecBase.scenario(self),
             teams=self.teams,
             comm=self.comm,
             team_split_m=self.team_split_m,

@@ -7,6 +7,7 @@ import statistics
 
 from coordinator.services.run_result import RunResult
 from coordinator.teams import TeamFormationConfig
+from experiments.sweep_rows import setting_columns
 from experiments.sweep_run import (
     WarningCounter,
     counting_warnings,
@@ -26,10 +27,7 @@ log = logging.getLogger(__name__)
 
 def _setting(spec: RunSpec) -> Setting:
     return Setting(
-        world=spec.world,
-        ugvs=spec.ugvs,
-        mavs=spec.mavs,
-        agents=spec.ugvs + spec.mavs,
+        **setting_columns(spec),
         mode=spec.mode,
         teams=spec.teams,
         comm=spec.comm,

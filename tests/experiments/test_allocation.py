@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import csv
 import dataclasses
 from pathlib import Path
 
@@ -15,6 +14,7 @@ from experiments.allocation_rows import IterationRow, RunRow
 from experiments.allocation_run import run_one
 from experiments.allocation_summary import compare
 from experiments.errors import ExperimentError
+from tests.experiments.sweep_cli import PNG, assert_user_error, read_csv
 
 PROG = "tandem-sim experiment allocation: error:"
 #: Two worker processes, 2 UGV counts x 3 allocators x 1 seed, capped at 4 iterations.
@@ -23,12 +23,6 @@ TINY = [
     "--ugv", "1..2", "--mav", "1", "--runs", "1", "--max-iterations", "4",
     "--allocators", "ip,incremental,ip-relaxed", "--jobs", "2", "--no-progress",
 ]  # fmt: skip
-PNG = b"\x89PNG\r\n\x1a\n"
-
-
-def _read(path: Path) -> list[dict[str, str]]:
-    with path.open(newline="") as fh:
-        return list(csv.DictReader(fh))
 
 
 @pytest.fixture(scope="module")
@@ -41,7 +35,7 @@ def out(tmp_path_factory: pytest.TempPathFactory) -> Path:
 
 def test_runs_csv_has_one_row_per_run(out: Path) -> None:
     """allocation_runs.csv: the RunRow fields as columns, one row per (UGVs, allocator, seed)."""
-    rows = _read(out / "allocation_runs.csv")
+    rows = read_csv(out / "allocation_runs.csv")
     assert list(rows[0]) == [f.name for f in dataclasses.fields(RunRow)]
     got = sorted((r["ugvs"], r["allocator"], r["seed"]) for r in rows)
     want = sorted((u, a, "0") for u in ("1", "2") for a in ("ip", "incremental", "ip-relaxed"))
@@ -52,8 +46,8 @@ def test_runs_csv_has_one_row_per_run(out: Path) -> None:
 
 def test_iterations_csv_matches_runs(out: Path) -> None:
     """allocation_iterations.csv holds one row per iteration of every run."""
-    runs = _read(out / "allocation_runs.csv")
-    its = _read(out / "allocation_iterations.csv")
+    runs = read_csv(out / "allocation_runs.csv")
+    its = read_csv(out / "allocation_iterations.csv")
     assert list(its[0]) == [f.name for f in dataclasses.fields(IterationRow)]
     for r in runs:
         mine = [i for i in its if (i["ugvs"], i["allocator"]) == (r["ugvs"], r["allocator"])]
@@ -69,7 +63,7 @@ def test_plots_written(out: Path) -> None:
 
 def test_compare_csv_has_ratio(out: Path) -> None:
     """allocation_compare.csv: one row per UGV count with the ip/incremental ratio."""
-    rows = _read(out / "allocation_compare.csv")
+    rows = read_csv(out / "allocation_compare.csv")
     assert [r["ugvs"] for r in rows] == ["1", "2"]
     for r in rows:
         assert float(r["ratio_ip_incremental"]) == pytest.approx(
@@ -79,7 +73,7 @@ def test_compare_csv_has_ratio(out: Path) -> None:
 
 def test_worker_run_equals_in_process_run(out: Path) -> None:
     """A run in a spawned worker gives the same distances and iterations as in this process."""
-    rows = _read(out / "allocation_runs.csv")
+    rows = read_csv(out / "allocation_runs.csv")
     pooled = next(r for r in rows if r["ugvs"] == "2" and r["allocator"] == "ip-relaxed")
     here = run_one(
         RunSpec(
@@ -129,11 +123,7 @@ def test_bad_input_is_a_specific_error(
 ) -> None:
     """Bad ranges, counts, worlds and allocators exit 2 with the command's error line."""
     argv = ["experiment", "allocation", "--worlds", "corridor", "--ugv", "1", "--runs", "1"]
-    assert main([*argv, *flags, "--out", str(tmp_path / "o")]) == 2
-    err = capsys.readouterr().err
-    assert err.startswith(PROG)
-    assert message in err
-    assert not (tmp_path / "o").exists()
+    assert_user_error([*argv, *flags], tmp_path / "o", PROG, message, capsys)
 
 
 def _row(allocator: str, seed: int, distance: float, completed: bool = True) -> RunRow:

@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import csv
 import dataclasses
 from collections import Counter
 from pathlib import Path
@@ -17,14 +16,9 @@ from experiments.teams_config import MODES, TeamsConfig
 from experiments.teams_rows import IterationRow, RunRow
 from experiments.teams_run import team_counts
 from protocol.grid import GridGeometry
+from tests.experiments.sweep_cli import PNG, assert_user_error, read_csv
 
 PROG = "tandem-sim experiment teams: error:"
-PNG = b"\x89PNG\r\n\x1a\n"
-
-
-def _read(path: Path) -> list[dict[str, str]]:
-    with path.open(newline="") as fh:
-        return list(csv.DictReader(fh))
 
 
 @pytest.fixture(scope="module")
@@ -38,7 +32,7 @@ def out(tmp_path_factory: pytest.TempPathFactory) -> Path:
 
 def test_runs_csv_has_the_fields_and_one_row_per_mode(out: Path) -> None:
     """teams_runs.csv: the RunRow fields as columns, one completed run per mode."""
-    rows = _read(out / "teams_runs.csv")
+    rows = read_csv(out / "teams_runs.csv")
     assert list(rows[0]) == [f.name for f in dataclasses.fields(RunRow)]
     assert [r["mode"] for r in rows] == list(MODES)
     assert all(r["completed"] == "True" and r["stopped"] == "" for r in rows)
@@ -50,8 +44,8 @@ def test_runs_csv_has_the_fields_and_one_row_per_mode(out: Path) -> None:
 
 def test_iterations_csv_matches_runs(out: Path) -> None:
     """teams_iterations.csv: one row per iteration of every run, with its team count."""
-    runs = _read(out / "teams_runs.csv")
-    its = _read(out / "teams_iterations.csv")
+    runs = read_csv(out / "teams_runs.csv")
+    its = read_csv(out / "teams_iterations.csv")
     assert list(its[0]) == [f.name for f in dataclasses.fields(IterationRow)]
     per_mode = Counter(i["mode"] for i in its)
     for r in runs:
@@ -62,14 +56,14 @@ def test_iterations_csv_matches_runs(out: Path) -> None:
 
 def test_ideal_comm_drops_nothing(out: Path) -> None:
     """Only the lossy mode's comm model drops messages."""
-    dropped = {r["mode"]: int(r["messages_dropped"]) for r in _read(out / "teams_runs.csv")}
+    dropped = {r["mode"]: int(r["messages_dropped"]) for r in read_csv(out / "teams_runs.csv")}
     assert dropped["centralized"] == dropped["teams"] == 0
     assert dropped["teams-loss"] > 0
 
 
 def test_compare_csv_has_the_ratios(out: Path) -> None:
     """teams_compare.csv: distance and time ratios of each team mode to centralized."""
-    (row,) = _read(out / "teams_compare.csv")
+    (row,) = read_csv(out / "teams_compare.csv")
     for mode in ("teams", "teams-loss"):
         assert float(row[f"{mode}_distance_ratio"]) == pytest.approx(
             float(row[f"{mode}_m"]) / float(row["centralized_m"])
@@ -137,9 +131,4 @@ def test_bad_argument_is_a_user_error(
 ) -> None:
     """A bad flag exits 2 with the command's error line and writes nothing."""
     argv = ["experiment", "teams", "--worlds", "corridor", "--ugv", "2", "--runs", "1"]
-    assert main([*argv, *flags, "--out", str(tmp_path / "o")]) == 2
-    err = capsys.readouterr().err
-    assert err.startswith(PROG)
-    assert message in err
-    assert "Traceback" not in err
-    assert not (tmp_path / "o").exists()
+    assert_user_error([*argv, *flags], tmp_path / "o", PROG, message, capsys)
