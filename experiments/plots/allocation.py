@@ -17,13 +17,10 @@ from __future__ import annotations
 import statistics
 from collections.abc import Sequence
 from pathlib import Path
-from typing import TYPE_CHECKING, Any
 
 from experiments.allocation_rows import IterationRow, RunRow
 from experiments.plots import agent_colour, new_figure, save_figure
-
-if TYPE_CHECKING:
-    from matplotlib.figure import Figure
+from experiments.plots.sweep import AGENTS_AXIS, dress, mean_curve, panels
 
 __all__ = ["plot_distance", "plot_relaxed", "plot_time", "plot_time_vs_frontiers"]
 
@@ -48,23 +45,6 @@ def _allocators(rows: Sequence[RunRow]) -> list[str]:
     return list(dict.fromkeys(r.allocator for r in rows))
 
 
-def _panels(count: int, height_in: float = 3.6) -> tuple[Figure, list[Any]]:
-    fig, first = new_figure(4.2 * count, height_in)
-    first.remove()  # one panel per world replaces the single axes
-    axes = fig.subplots(1, count, squeeze=False)[0]
-    return fig, list(axes)
-
-
-def _curve(ax: Any, rows: Sequence[RunRow], field: str, label: str, colour: str) -> None:
-    """Mean of ``field`` over seeds per agent count, bars one standard deviation."""
-    xs = sorted({r.agents for r in rows})
-    vals = [[float(getattr(r, field)) for r in rows if r.agents == x] for x in xs]
-    mean = [statistics.fmean(v) for v in vals]
-    err = [statistics.stdev(v) if len(v) > 1 else 0.0 for v in vals]
-    ax.errorbar(xs, mean, yerr=err, fmt="-o", capsize=3, color=colour, label=label)
-    ax.set_xticks(xs)
-
-
 def _ran(rows: Sequence[RunRow]) -> list[RunRow]:
     return [r for r in rows if r.stopped != "error"]
 
@@ -74,16 +54,13 @@ def _by_world(
 ) -> Path:
     rows = _ran(rows)
     worlds = _worlds(rows)
-    fig, axes = _panels(len(worlds))
+    fig, axes = panels(len(worlds), width_in=4.2, height_in=3.6)
     for ax, world in zip(axes, worlds, strict=True):
         for i, allocator in enumerate(allocators):
             sel = [r for r in rows if r.world == world and r.allocator == allocator]
             if sel:
-                _curve(ax, sel, field, allocator, _colour(allocator, i))
-        ax.set_title(f"{world} ({rows[0].mavs} MAVs)")
-        ax.set_xlabel("number of agents (UGVs + MAVs)")
-        ax.set_ylabel(ylabel)
-        ax.legend(fontsize=7)
+                mean_curve(ax, sel, field, allocator, _colour(allocator, i))
+        dress(ax, title=f"{world} ({rows[0].mavs} MAVs)", xlabel=AGENTS_AXIS, ylabel=ylabel)
     return save_figure(fig, path, dpi=100)
 
 
@@ -111,12 +88,8 @@ def plot_time(rows: Sequence[RunRow], path: Path) -> Path:
             for i, allocator in enumerate(allocators):
                 sel = [r for r in rows if r.world == world and r.allocator == allocator]
                 if sel:
-                    _curve(ax, sel, field, allocator, _colour(allocator, i))
-            ax.set_yscale("log")
-            ax.set_title(world)
-            ax.set_xlabel("number of agents (UGVs + MAVs)")
-            ax.set_ylabel(label)
-            ax.legend(fontsize=7)
+                    mean_curve(ax, sel, field, allocator, _colour(allocator, i))
+            dress(ax, title=world, xlabel=AGENTS_AXIS, ylabel=label, log=True)
     return save_figure(fig, path, dpi=100)
 
 
@@ -125,7 +98,7 @@ def plot_time_vs_frontiers(iterations: Sequence[IterationRow], path: Path) -> Pa
     panel per number of agents (dots: iterations of every world and seed; line: median per
     frontier count), one colour per allocator."""
     counts = sorted({r.agents for r in iterations})
-    fig, axes = _panels(len(counts), 4.0)
+    fig, axes = panels(len(counts), width_in=4.2, height_in=4.0)
     allocators = list(dict.fromkeys(r.allocator for r in iterations))
     for ax, agents in zip(axes, counts, strict=True):
         for i, allocator in enumerate(allocators):
@@ -139,11 +112,13 @@ def plot_time_vs_frontiers(iterations: Sequence[IterationRow], path: Path) -> Pa
             fs = sorted(set(xs))
             med = [statistics.median(y for x, y in zip(xs, ys, strict=True) if x == f) for f in fs]
             ax.plot(fs, med, "-", color=colour, label=f"{allocator} (median)")
-        ax.set_yscale("log")
-        ax.set_xlabel("floor frontiers in the iteration")
-        ax.set_ylabel("allocator time (build + solve) [s]")
-        ax.set_title(f"{agents} agents")
-        ax.legend(fontsize=7)
+        dress(
+            ax,
+            title=f"{agents} agents",
+            xlabel="floor frontiers in the iteration",
+            ylabel="allocator time (build + solve) [s]",
+            log=True,
+        )
     return save_figure(fig, path, dpi=100)
 
 

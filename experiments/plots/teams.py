@@ -12,16 +12,12 @@ The paper draws teams in blue and the original formulation in red; comm loss is 
 
 from __future__ import annotations
 
-import statistics
 from collections.abc import Sequence
 from pathlib import Path
-from typing import TYPE_CHECKING, Any
 
-from experiments.plots import agent_colour, new_figure, save_figure
+from experiments.plots import agent_colour, save_figure
+from experiments.plots.sweep import AGENTS_AXIS, dress, mean_curve, panels
 from experiments.teams_rows import IterationRow, RunRow
-
-if TYPE_CHECKING:
-    from matplotlib.figure import Figure
 
 __all__ = ["plot_distance", "plot_time", "plot_time_per_iteration"]
 
@@ -37,37 +33,19 @@ def _label(rows: Sequence[RunRow], mode: str) -> str:
     return f"{mode} (teams {sel.teams}, comm {sel.comm})"
 
 
-def _panels(count: int, height_in: float = 3.8) -> tuple[Figure, list[Any]]:
-    fig, first = new_figure(4.6 * count, height_in)
-    first.remove()  # one panel per world replaces the single axes
-    return fig, list(fig.subplots(1, count, squeeze=False)[0])
-
-
 def _by_world(rows: Sequence[RunRow], field: str, ylabel: str, path: Path, log: bool) -> Path:
     rows = [r for r in rows if r.stopped != "error"]
     worlds = list(dict.fromkeys(r.world for r in rows))
     modes = list(dict.fromkeys(r.mode for r in rows))
-    fig, axes = _panels(max(len(worlds), 1))
+    fig, axes = panels(max(len(worlds), 1), width_in=4.6, height_in=3.8)
     for ax, world in zip(axes, worlds, strict=False):
         for i, mode in enumerate(modes):
             sel = [r for r in rows if r.world == world and r.mode == mode]
             if not sel:
                 continue
-            xs = sorted({r.agents for r in sel})
-            vals = [[float(getattr(r, field)) for r in sel if r.agents == x] for x in xs]
-            mean = [statistics.fmean(v) for v in vals]
-            err = [statistics.stdev(v) if len(v) > 1 else 0.0 for v in vals]
-            ax.errorbar(
-                xs, mean, yerr=err, fmt="-o", capsize=3, color=_colour(mode, i),
-                label=_label(rows, mode),
-            )  # fmt: skip
-            ax.set_xticks(xs)
-        if log:
-            ax.set_yscale("log")
-        ax.set_title(f"{world} ({rows[0].mavs} MAVs)")
-        ax.set_xlabel("number of agents (UGVs + MAVs)")
-        ax.set_ylabel(ylabel)
-        ax.legend(fontsize=7)
+            mean_curve(ax, sel, field, _label(rows, mode), _colour(mode, i))
+        title = f"{world} ({rows[0].mavs} MAVs)"
+        dress(ax, title=title, xlabel=AGENTS_AXIS, ylabel=ylabel, log=log)
     return save_figure(fig, path, dpi=100)
 
 
@@ -87,7 +65,7 @@ def plot_time_per_iteration(iterations: Sequence[IterationRow], path: Path) -> P
     """Every iteration's allocation time against its number of teams, per world and mode."""
     worlds = list(dict.fromkeys(i.world for i in iterations))
     modes = list(dict.fromkeys(i.mode for i in iterations))
-    fig, axes = _panels(max(len(worlds), 1))
+    fig, axes = panels(max(len(worlds), 1), width_in=4.6, height_in=3.8)
     for ax, world in zip(axes, worlds, strict=False):
         for k, mode in enumerate(modes):
             sel = [i for i in iterations if i.world == world and i.mode == mode]
@@ -100,9 +78,11 @@ def plot_time_per_iteration(iterations: Sequence[IterationRow], path: Path) -> P
                 color=_colour(mode, k), label=mode,
             )  # fmt: skip
         ax.set_xticks(sorted({i.team_count for i in iterations if i.world == world}))
-        ax.set_yscale("log")
-        ax.set_title(world)
-        ax.set_xlabel("teams in the iteration")
-        ax.set_ylabel("allocation time of the iteration [s]")
-        ax.legend(fontsize=7)
+        dress(
+            ax,
+            title=world,
+            xlabel="teams in the iteration",
+            ylabel="allocation time of the iteration [s]",
+            log=True,
+        )
     return save_figure(fig, path, dpi=100)
