@@ -103,7 +103,7 @@ COMMAND: SweepCommand[AllocationConfig, RunRow, IterationRow] = SweepCommand(
     prog=PROG,
     name="allocation",
     config=config_from_args,
-    sweep=lambda cfg, progress: run_experiment(cfg, progress=progress),
+    sweep=run_experiment,
     variant=lambda row: row.allocator,
     summarise=summarise,
     compare=lambda rows: _uniform(compare(rows)),

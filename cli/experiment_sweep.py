@@ -19,6 +19,7 @@ from cli.common import USER_ERRORS, check_out_dir, fail
 from coordinator.errors import CoordinatorError
 from experiments.errors import ExperimentError
 from experiments.sweep_args import parse_counts, parse_names
+from experiments.sweep_rows import RowLike
 from experiments.tables import as_dicts, write_rows
 from sims.errors import SimError
 
@@ -97,28 +98,9 @@ def sweep_settings(args: argparse.Namespace) -> SweepSettings:
     )
 
 
-class _Row(Protocol):
-    """The columns of a run row the progress bar shows."""
-
-    @property
-    def world(self) -> str: ...
-    @property
-    def ugvs(self) -> int: ...
-    @property
-    def mavs(self) -> int: ...
-    @property
-    def seed(self) -> int: ...
-    @property
-    def total_distance_m(self) -> float: ...
-    @property
-    def completed(self) -> bool: ...
-    @property
-    def stopped(self) -> str: ...
-
-
-R = TypeVar("R", bound=_Row)
+R = TypeVar("R", bound=RowLike)
 It = TypeVar("It")
-R_co = TypeVar("R_co", bound=_Row, covariant=True)
+R_co = TypeVar("R_co", bound=RowLike, covariant=True)
 It_co = TypeVar("It_co", covariant=True)
 
 

@@ -118,7 +118,7 @@ COMMAND: SweepCommand[TeamsConfig, RunRow, IterationRow] = SweepCommand(
     prog=PROG,
     name="teams",
     config=config_from_args,
-    sweep=lambda cfg, progress: run_experiment(cfg, progress=progress),
+    sweep=run_experiment,
     variant=lambda row: row.mode,
     summarise=summarise,
     compare=compare,

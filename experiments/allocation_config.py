@@ -66,18 +66,7 @@ class AllocationConfig:
 
     def specs(self) -> list[RunSpec]:
         """Every run, seed by seed so that the allocators of one setting finish together."""
-        return [
-            RunSpec(
-                world=w,
-                ugvs=n,
-                mavs=self.mavs,
-                allocator=a,
-                seed=s,
-                furnish=self.furnish,
-                max_iterations=self.max_iterations,
-            )
-            for w, n, s, a in grid(self, self.allocators)
-        ]
+        return [RunSpec(**cell, allocator=a) for cell, a in grid(self, self.allocators)]
 
 
 @dataclass(frozen=True, slots=True, kw_only=True)

@@ -16,13 +16,15 @@ from collections.abc import Callable, Iterator, Sequence
 from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wait
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Protocol, TypeVar
+from typing import Protocol, TypedDict, TypeVar
 
 from experiments.errors import ExperimentError
+from experiments.sweep_rows import Placed
 from sims.scenario import ExploreScenario, scenario_world
 from sims.worlds import elevated_world_names, world_names
 
 __all__ = [
+    "GridCell",
     "RunSpecBase",
     "SweepConfig",
     "SweepSpec",
@@ -56,13 +58,9 @@ class SweepConfig(Protocol):
     def jobs(self) -> int: ...
 
 
-class SweepSpec(Protocol):
+class SweepSpec(Placed, Protocol):
     """What orders a run among the others: its cell of the grid."""
 
-    @property
-    def world(self) -> str: ...
-    @property
-    def ugvs(self) -> int: ...
     @property
     def seed(self) -> int: ...
     @property
@@ -146,14 +144,33 @@ def check_worlds(cfg: SweepConfig) -> None:
         scenario_world(ExploreScenario(world=world, ugvs=1, furnish=cfg.furnish))
 
 
-def grid(cfg: SweepConfig, variants: Sequence[str]) -> Iterator[tuple[str, int, int, str]]:
-    """``(world, ugvs, seed, variant)`` of every run, seed by seed so that the variants of
-    one setting finish together."""
+class GridCell(TypedDict):
+    """The :class:`RunSpecBase` fields of one run but its allocator."""
+
+    world: str
+    ugvs: int
+    mavs: int
+    seed: int
+    furnish: int
+    max_iterations: int
+
+
+def grid(cfg: SweepConfig, variants: Sequence[str]) -> Iterator[tuple[GridCell, str]]:
+    """The cell and variant of every run, seed by seed so that the variants of one setting
+    finish together."""
     for world in cfg.worlds:
         for ugvs in cfg.ugvs:
             for seed in range(cfg.runs):
+                cell = GridCell(
+                    world=world,
+                    ugvs=ugvs,
+                    mavs=cfg.mavs,
+                    seed=seed,
+                    furnish=cfg.furnish,
+                    max_iterations=cfg.max_iterations,
+                )
                 for variant in variants:
-                    yield world, ugvs, seed, variant
+                    yield cell, variant
 
 
 def _exit_with_parent(parent: int) -> None:

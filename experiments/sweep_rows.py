@@ -9,7 +9,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import Generic, Protocol, TypedDict, TypeVar
 
-__all__ = ["Outcome", "SettingColumns", "SettingRow", "setting_columns"]
+__all__ = ["Outcome", "Placed", "RowLike", "SettingColumns", "SettingRow", "setting_columns"]
 
 R = TypeVar("R")
 It = TypeVar("It")
@@ -24,7 +24,9 @@ class SettingColumns(TypedDict):
     agents: int
 
 
-class _Spec(Protocol):
+class Placed(Protocol):
+    """Where a run went and with how many vehicles: a spec's or a row's first fields."""
+
     @property
     def world(self) -> str: ...
     @property
@@ -33,7 +35,20 @@ class _Spec(Protocol):
     def mavs(self) -> int: ...
 
 
-def setting_columns(spec: _Spec) -> SettingColumns:
+class RowLike(Placed, Protocol):
+    """The fields of a run row that summaries and progress lines read."""
+
+    @property
+    def seed(self) -> int: ...
+    @property
+    def total_distance_m(self) -> float: ...
+    @property
+    def completed(self) -> bool: ...
+    @property
+    def stopped(self) -> str: ...
+
+
+def setting_columns(spec: Placed) -> SettingColumns:
     """The first columns of a run's rows (agents: UGVs + MAVs)."""
     return SettingColumns(
         world=spec.world, ugvs=spec.ugvs, mavs=spec.mavs, agents=spec.ugvs + spec.mavs

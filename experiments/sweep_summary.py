@@ -10,21 +10,14 @@ from __future__ import annotations
 import math
 import statistics
 from collections.abc import Callable, Iterable, Sequence
-from typing import Protocol, TypeVar
+from typing import TypeVar
+
+from experiments.sweep_rows import RowLike
 
 __all__ = ["by_setting", "by_variant", "fmt", "mean", "ran", "ratio", "std", "text_table"]
 
 
-class _Row(Protocol):
-    @property
-    def world(self) -> str: ...
-    @property
-    def ugvs(self) -> int: ...
-    @property
-    def stopped(self) -> str: ...
-
-
-R = TypeVar("R", bound=_Row)
+R = TypeVar("R", bound=RowLike)
 
 
 def ran(rows: Iterable[R]) -> list[R]:
@@ -42,7 +35,7 @@ def std(values: Sequence[float]) -> float:
     return statistics.stdev(values) if len(values) > 1 else 0.0
 
 
-def ratio(num: Sequence[_Row], den: Sequence[_Row], field: str) -> float | None:
+def ratio(num: Sequence[RowLike], den: Sequence[RowLike], field: str) -> float | None:
     """Mean ``field`` of ``num`` over that of ``den``; None without both or for a zero mean."""
     if not num or not den:
         return None

@@ -122,20 +122,15 @@ class TeamsConfig:
         """Every run, seed by seed so that the modes of one setting finish together."""
         return [
             RunSpec(
-                world=w,
-                ugvs=n,
-                mavs=self.mavs,
+                **cell,
                 mode=m,
                 teams=self.mode_settings(m)[0],
                 comm=self.mode_settings(m)[1],
                 team_split_m=self.team_split_m,
                 allocator=self.allocator,
-                seed=s,
-                furnish=self.furnish,
-                max_iterations=self.max_iterations,
                 report_timeout_s=self.report_timeout_s,
             )
-            for w, n, s, m in grid(self, self.modes)
+            for cell, m in grid(self, self.modes)
         ]
 
 

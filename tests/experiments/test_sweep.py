@@ -19,6 +19,7 @@ from experiments.sweep_run import stopped
 class _Spec:
     world: str
     ugvs: int
+    mavs: int
     seed: int
     variant: str
 
@@ -36,14 +37,17 @@ class _Grid:
 
 def test_grid_runs_seed_by_seed() -> None:
     """The grid is world x UGVs x seed x variant, the variants of one seed together."""
-    cells = list(grid(_Grid(), ("y", "x")))
+    cells = [(c["world"], c["ugvs"], c["seed"], v) for c, v in grid(_Grid(), ("y", "x"))]
     assert len(cells) == 2 * 2 * 2 * 2
     assert cells[:3] == [("b", 2, 0, "y"), ("b", 2, 0, "x"), ("b", 2, 1, "y")]
 
 
 def test_results_are_sorted_by_world_ugvs_variant_seed() -> None:
     """Results come back by world and variant in grid order, then UGVs and seed."""
-    specs = [_Spec(world=w, ugvs=n, seed=s, variant=v) for w, n, s, v in grid(_Grid(), "yx")]
+    specs = [
+        _Spec(world=c["world"], ugvs=c["ugvs"], mavs=0, seed=c["seed"], variant=v)
+        for c, v in grid(_Grid(), "yx")
+    ]
     seen: list[_Spec] = []
     got = run_sweep(specs, lambda s: s, jobs=1, progress=seen.append)
     assert seen == specs
@@ -52,7 +56,7 @@ def test_results_are_sorted_by_world_ugvs_variant_seed() -> None:
         ("b", 2, "y", 1),
         ("b", 2, "x", 0),
     ]
-    assert got[-1] == _Spec(world="a", ugvs=3, seed=1, variant="x")
+    assert got[-1] == _Spec(world="a", ugvs=3, mavs=0, seed=1, variant="x")
 
 
 def test_unknown_choice_names_the_choices() -> None:
