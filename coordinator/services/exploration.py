@@ -45,7 +45,8 @@ from coordinator.services.report_wait import await_reports, missing_text
 from coordinator.services.run_result import IterationInfo, RunResult
 from coordinator.services.sender_maps import SenderLayers
 from coordinator.services.team import MavTeam
-from coordinator.team_mode import TeamModePlanner, team_leader
+from coordinator.services.team_log import TeamLog, unallottable_goals
+from coordinator.team_mode import TeamModePlanner
 from coordinator.team_planning import TeamPlanner
 from coordinator.teams import TeamAssignment
 from gridmap.errors import GridMapError
@@ -107,8 +108,8 @@ class ExplorationCoordinator:
             )
         else:
             self.planner = TeamPlanner(geometry, config.exploration, config.team)
-        #: The teams of each iteration (team mode), as ``TeamAssignment.to_dict`` documents.
-        self.team_history: list[dict[str, object]] = []
+        #: The teams of each iteration (team mode).
+        self.team_log = TeamLog()
         #: The MAVs' states and UGVs (Dewan et al. 2013 §III-C.2).
         self.team = MavTeam()
         self.progress = progress
@@ -341,7 +342,7 @@ class ExplorationCoordinator:
                 mav_blacklist_xy=self.orders.mav_blacklist,
             )
             allocation_times.append(self.clock() - t_alloc)
-            self._note_teams(states)
+            self.team_log.note(self.planner, states, self._iteration)
             self.build_times_s.append(plan.allocation.build_time_s)
             self.solve_times_s.append(plan.allocation.solve_time_s)
             if not plan.any_reachable:
@@ -355,12 +356,8 @@ class ExplorationCoordinator:
                 goals_left = work
                 self._ending = ("failed", f"no MAV came back for {work} elevated goals")
                 break
-            if not plan.allocation.recall and all(
-                g is None or g in plan.watch_goals for g in plan.allocation.goal_of.values()
-            ):
-                # Goals are reachable but no allotment is feasible (a MAV goal no UGV can
-                # watch, Eq. 7): nothing would ever change, so the run is as done as it gets.
-                goals_left = int(np.isfinite(plan.problem.costs_m).any(axis=0).sum())
+            goals_left = unallottable_goals(plan)
+            if goals_left:
                 log.warning(
                     "iteration %d: ending the run, not completed: %d goals are left that no "
                     "allotment can take (a MAV goal that no UGV can watch, Eq. 7)",
@@ -435,30 +432,9 @@ class ExplorationCoordinator:
             newly_free=list(self.broadcast.newly_free),
             first_iteration=first_iteration,
             planning_cell_m=self.planner.planning_cell_m,
-            teams=list(self.team_history),
-            team_of=self._final_teams(),
+            teams=list(self.team_log.history),
+            team_of=TeamLog.final(self.planner),
         )
-
-    # -- team mode ------------------------------------------------------------------------
-
-    def _note_teams(self, states: list[RobotState]) -> None:
-        """Record this iteration's teams (the last plan of an iteration planned twice)."""
-        if not isinstance(self.planner, TeamModePlanner) or self.planner.assignment is None:
-            return
-        teams = self.planner.assignment
-        kinds = {r.agent_id: r.kind for r in states}
-        entry: dict[str, object] = {"iteration": self._iteration, **teams.to_dict()}
-        entry["leaders"] = {str(t): team_leader(teams.members[t], kinds) for t in teams.team_ids}
-        if self.team_history and self.team_history[-1]["iteration"] == self._iteration:
-            self.team_history[-1] = entry
-        else:
-            self.team_history.append(entry)
-
-    def _final_teams(self) -> dict[str, int]:
-        """Agent id -> team id of the last teams formed (empty outside team mode)."""
-        if not isinstance(self.planner, TeamModePlanner) or self.planner.assignment is None:
-            return {}
-        return dict(self.planner.assignment.team_of)
 
     def _reconcile(self) -> None:
         """Fetch what the live agents announced and the map lacks (deltas lost at the end)."""
