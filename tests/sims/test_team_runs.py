@@ -153,3 +153,17 @@ def test_team_mode_refuses_processes(world: str) -> None:
     """run_processes says team mode and the comm model run in one process."""
     with pytest.raises(SimError, match="one process"):
         run_processes(ExploreScenario(world=world, teams="auto"))
+
+
+def test_a_leader_driving_out_of_range_does_not_make_runs_differ() -> None:
+    """loop_with_corridor, 4 UGVs, range 10 m and 10 % loss: vehicles leave their leader's
+    range during drives, so links judged at wall-clock send times (not from the positions of
+    the iteration's team formation) gave 155-374 m for one seed; two runs must agree."""
+    world = "loop_with_corridor"
+    scenario = ExploreScenario(
+        world=world, ugvs=4, allocator="ip", teams="auto", comm="range:10,loss:0.1", seed=0
+    )
+    first, second = (_summary(world, scenario) for _ in range(2))
+    for run in (first, second):
+        run.pop("messages_dropped")
+    assert first == second
