@@ -73,3 +73,17 @@ def record(path: Path, messages: list[tuple[str, bytes]]) -> None:
     with Recorder(path) as recorder:
         for i, (key, payload) in enumerate(messages):
             recorder.take(key, payload, 1_000_000_000 + i * 1_000_000)
+
+
+class FakePublisher:
+    """A publisher of a fake bus: what it puts goes to ``sent`` as (key, payload)."""
+
+    def __init__(self, key: str, sent: list[tuple[str, bytes]]) -> None:
+        self.key = key
+        self.sent = sent
+
+    def put(self, payload: bytes) -> None:
+        self.sent.append((self.key, payload))
+
+    def matched(self) -> bool:
+        return True

@@ -13,19 +13,7 @@ from protocol.bus_config import BusConfig
 from protocol.polling import wait_until
 from protocol.port import Inbox, QosClass
 from recording import RecordingError, read_recording, replay, retarget
-from tests.recording.helpers import record, short_run
-
-
-class _FakePublisher:
-    def __init__(self, key: str, sent: list[tuple[str, bytes]]) -> None:
-        self.key = key
-        self.sent = sent
-
-    def put(self, payload: bytes) -> None:
-        self.sent.append((self.key, payload))
-
-    def matched(self) -> bool:
-        return True
+from tests.recording.helpers import FakePublisher, record, short_run
 
 
 class _FakeBus:
@@ -33,9 +21,9 @@ class _FakeBus:
         self.sent: list[tuple[str, bytes]] = []
         self.qos: dict[str, QosClass] = {}
 
-    def publisher(self, key: str, qos: QosClass) -> _FakePublisher:
+    def publisher(self, key: str, qos: QosClass) -> FakePublisher:
         self.qos[key] = qos
-        return _FakePublisher(key, self.sent)
+        return FakePublisher(key, self.sent)
 
 
 class _Clock(threading.Event):

@@ -10,21 +10,9 @@ from protocol import codec
 from protocol.messages import AgentStatus, MapDelta
 from protocol.port import Envelope, Inbox, QosClass
 from recording import StandIns, read_recording, replay
-from tests.recording.helpers import delta, record, short_run
+from tests.recording.helpers import FakePublisher, delta, record, short_run
 
 ZID = "a1b2c3"
-
-
-class _Publisher:
-    def __init__(self, key: str, sent: list[tuple[str, bytes]]) -> None:
-        self.key = key
-        self.sent = sent
-
-    def put(self, payload: bytes) -> None:
-        self.sent.append((self.key, payload))
-
-    def matched(self) -> bool:
-        return True
 
 
 class _Query:
@@ -58,10 +46,10 @@ class _Bus:
         self.ask_after = ask_after
         self.query = _Query()
 
-    def publisher(self, key: str, qos: QosClass) -> _Publisher:
+    def publisher(self, key: str, qos: QosClass) -> FakePublisher:
         bus = self
 
-        class _Asking(_Publisher):
+        class _Asking(FakePublisher):
             def put(self, payload: bytes) -> None:
                 super().put(payload)
                 if len(bus.sent) == bus.ask_after:
