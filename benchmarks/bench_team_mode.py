@@ -12,16 +12,21 @@ layer. The fused map is the join of all agents' maps. Per instance, in the same 
 * centralized: ``TeamPlanner.plan`` (the ``--teams off`` planner) on the fused map with the
   ``ip`` allocator: one IP over all 60 agents;
 * team mode: ``TeamModePlanner.plan`` (``--teams auto``, split distance 20 m: the default
-  without a comm range, Eq. 10's lengths on the default ``path_cell_m`` blocks) on the same
-  robots, each team on the join of its members' maps; and the same with the lengths on the
-  floor planner's own blocks (``path_cell_m=None``, exact), to compare teams and times.
+  without a comm range; Eq. 10's lengths exact, on the floor planner's own blocks) on the
+  same robots, each team on the join of its members' maps; and the same with the lengths on
+  1 m blocks (``path_cell_m = 1``, an option), to compare teams and times.
 
-It prints the medians of the allocator time per iteration (IP build + solve; for team mode
-the graph and partition plus the slowest team's IP, or all teams' IPs on one host), their
-ratio (target < 1), the whole planning step, whether the two team modes formed the same
-teams (where not: the cut of each under the exact graph's Eq. 9 weights) and the range of
-``d`` ratios between them, and the graph's inputs timed apart (sight of every pair; Eq. 10
-lengths by piece, which must equal, bit for bit, one whole-graph distance-field call).
+The issue's ratio counts the optimisers on both sides: for team mode the partition (Eq. 11's
+trigger, the guess of k, METIS, team ids) plus the slowest team's IP (the leaders solve at
+once; all teams one after another is printed too), against the IP's build and solve for the
+centralized planner. Neither side counts the map analysis that feeds its optimiser: the
+centralized IP's time leaves out its costing (a distance field from every robot), and the
+partition's leaves out Eq. 9-10's graph (sight of every pair, path lengths of the occluded
+ones). The graph is printed apart, with the ratio it gives when added, and so is the whole
+planning step of each mode (costing and graph included). Also printed: whether the 1 m option
+formed the exact teams (where not: the cut of each under the exact graph's Eq. 9 weights),
+the range of ``d`` ratios between them, and the graph's inputs timed apart (Eq. 10 lengths
+by piece must equal, bit for bit, one whole-graph distance-field call).
 
 (b) **Distance overhead of team mode with comm loss vs centralized (Dewan et al. 2013
 Fig. 5(a)) on three maps.** Whole explorations (:func:`experiments.teams.run_experiment`) of
@@ -63,6 +68,8 @@ GEOMETRY = GridGeometry(
 N_UGV, N_MAV, N_GROUPS = 40, 20, 6
 ROOM_M, DOOR_M = 20.0, 2.0
 LASER_M = 8.0
+#: Block side (m) of the cheaper Eq. 10 option timed beside the exact default.
+COARSE_PATH_CELL_M = 1.0
 
 Grid = npt.NDArray[np.int8]
 BoolGrid = npt.NDArray[np.bool_]
@@ -216,11 +223,18 @@ class _Timed:
     slowest_ip_s: float
     k: int
     goals: int
-    # Team mode only: the path planner's map update, and the graph's inputs timed apart.
+    # Team mode only: Eq. 9-10's graph (part of teams_s), the path planner's map update, and
+    # the graph's inputs timed apart.
+    graph_s: float = 0.0
     paths_map_s: float = 0.0
     sight_s: float = 0.0
     pieces_s: float = 0.0
     whole_s: float = 0.0
+
+    @property
+    def partition_s(self) -> float:
+        """Eq. 11's trigger, the guess of k, METIS and the team ids: formation less the graph."""
+        return self.teams_s - self.graph_s
 
 
 def _time_central(
@@ -276,8 +290,8 @@ def _time_teams(
     sight, pieces, whole = _time_graph_inputs(teamed, floor, robots)
     ip = plan.allocation.build_time_s + plan.allocation.solve_time_s
     slowest, goals = max(recording.times_s, default=0.0), len(plan.problem.goals)
-    teams = plan.timings_s["teams"]
-    return _Timed(ip, teams, wall, slowest, k, goals, paths_map, sight, pieces, whole)
+    teams, graph = plan.timings_s["teams"], plan.timings_s["team_graph"]
+    return _Timed(ip, teams, wall, slowest, k, goals, graph, paths_map, sight, pieces, whole)
 
 
 def _partition(planner: TeamModePlanner) -> frozenset[frozenset[str]]:
@@ -286,17 +300,17 @@ def _partition(planner: TeamModePlanner) -> frozenset[frozenset[str]]:
 
 
 def _agreement(
-    teamed: TeamModePlanner, exact: TeamModePlanner, floor: Grid, robots: list[RobotState]
+    exact: TeamModePlanner, coarse: TeamModePlanner, floor: Grid, robots: list[RobotState]
 ) -> tuple[bool, float, float, float]:
-    """(same teams, cut of the default's teams / cut of the exact ones, both under the exact
-    graph's Eq. 9 weights, and the least and greatest ratio default / exact of ``d_ij``)."""
+    """(same teams, cut of the coarse lengths' teams / cut of the exact ones, both under the
+    exact graph's Eq. 9 weights, and the least and greatest ratio coarse / exact of ``d_ij``)."""
     ugvs = [r for r in robots if r.kind != "mav"]
-    near, true = teamed.graph(floor, ugvs), exact.graph(floor, ugvs)
+    true, near = exact.graph(floor, ugvs), coarse.graph(floor, ugvs)
     off = ~np.eye(len(ugvs), dtype=bool) & np.isfinite(true.distances_m)
     ratio = near.distances_m[off] / true.distances_m[off]
-    team_of = [p.assignment.team_of if p.assignment is not None else {} for p in (teamed, exact)]
+    team_of = [p.assignment.team_of if p.assignment is not None else {} for p in (coarse, exact)]
     cuts = [cut_weight(true.weights, [m.get(u, 0) for u in true.ugv_ids]) for m in team_of]
-    same = _partition(teamed) == _partition(exact)
+    same = _partition(coarse) == _partition(exact)
     cut_ratio = cuts[0] / cuts[1] if cuts[1] > 0 else float(cuts[0] == 0) or math.inf
     return same, cut_ratio, float(ratio.min()), float(ratio.max())
 
@@ -306,12 +320,12 @@ def bench_allocation_time(iterations: int) -> None:
     config, team = ExplorationConfig(), TeamConfig()
     central = TeamPlanner(GEOMETRY, config, team)
     formation = TeamFormationConfig(mode="auto")
-    # The same team mode with Eq. 10's lengths on the floor planner's own blocks (exact).
-    fine = TeamFormationConfig(mode="auto", path_cell_m=None)
-    teamed = exact = None
+    # The same team mode with Eq. 10's lengths on 1 m blocks (an option: cheaper, inexact).
+    option = TeamFormationConfig(mode="auto", path_cell_m=COARSE_PATH_CELL_M)
+    exact = coarse = None
     cs: list[_Timed] = []
     ts: list[_Timed] = []
-    es: list[_Timed] = []
+    opts: list[_Timed] = []
     agree: list[tuple[bool, float, float, float]] = []
     print(
         f"(a) {N_UGV} UGVs + {N_MAV} MAVs on a {WIDTH_M:.0f} m x {HEIGHT_M:.0f} m office "
@@ -321,69 +335,88 @@ def bench_allocation_time(iterations: int) -> None:
         robots, mavs, maps = _instance(k)
         # One planner of each kind for all instances, as in a run (their grids persist);
         # the team-mode planners' member maps are this instance's.
-        if teamed is None or exact is None:
-            teamed = TeamModePlanner(GEOMETRY, config, team, formation, maps)
-            exact = TeamModePlanner(GEOMETRY, config, team, fine, maps)
-        teamed.maps = exact.maps = maps
+        if exact is None or coarse is None:
+            exact = TeamModePlanner(GEOMETRY, config, team, formation, maps)
+            coarse = TeamModePlanner(GEOMETRY, config, team, option, maps)
+        exact.maps = coarse.maps = maps
         done: dict[int, _Timed] = {}
         for i in np.roll(np.arange(3), k).tolist():
             done[i] = (
                 _time_central(central, robots, mavs, maps)
                 if i == 0
-                else _time_teams((teamed, exact)[i - 1], robots, mavs, maps)
+                else _time_teams((exact, coarse)[i - 1], robots, mavs, maps)
             )
-        c, t, e = done[0], done[1], done[2]
+        c, t, o = done[0], done[1], done[2]
         if k == 0:
             continue  # warm-up: first grids, imports, HiGHS start
-        for runs, run in ((cs, c), (ts, t), (es, e)):
+        for runs, run in ((cs, c), (ts, t), (opts, o)):
             runs.append(run)
-        agree.append(_agreement(teamed, exact, maps.joined(sorted(maps.own))[0], robots))
+        agree.append(_agreement(exact, coarse, maps.joined(sorted(maps.own))[0], robots))
         print(
             f"  instance {k}: centralized IP {1000 * c.ip_s:6.1f} ms ({c.goals} goals) | "
-            f"{t.k} teams: graph+partition {1000 * t.teams_s:5.1f} ms (exact blocks "
-            f"{1000 * e.teams_s:5.1f} ms, {e.k} teams, same: {agree[-1][0]}, cut ratio "
-            f"{agree[-1][1]:.3g}) + IPs {1000 * t.ip_s:6.1f} ms ({t.goals} goals)"
+            f"{t.k} teams: graph {1000 * t.graph_s:5.1f} ms + partition "
+            f"{1000 * t.partition_s:4.1f} ms + IPs {1000 * t.ip_s:6.1f} ms ({t.goals} goals) | "
+            f"{COARSE_PATH_CELL_M:g} m blocks: graph {1000 * o.graph_s:5.1f} ms, {o.k} teams, "
+            f"same: {agree[-1][0]}"
         )
+    _report_allocation(cs, ts, opts, agree)
+
+
+def _report_allocation(
+    cs: Sequence[_Timed],
+    ts: Sequence[_Timed],
+    opts: Sequence[_Timed],
+    agree: Sequence[tuple[bool, float, float, float]],
+) -> None:
+    """(a)'s medians and ratios: centralized ``cs``, team mode ``ts`` (exact Eq. 10), team
+    mode on the 1 m blocks option ``opts``, and how the option's teams agree with the exact."""
     central_ms = _median_ms([c.ip_s for c in cs])
-    cell = formation.path_cell_m
     print(
-        f"  Eq. 10 on {cell} m blocks vs the planner's: same teams on "
+        f"  Eq. 10 on {COARSE_PATH_CELL_M:g} m blocks vs exact: same teams on "
         f"{sum(a[0] for a in agree)} of {len(agree)}; d ratio {min(a[2] for a in agree):.4f}"
         f"..{max(a[3] for a in agree):.4f}; where teams differ, cut (exact weights) ratio "
         f"{[round(a[1], 3) for a in agree if not a[0]]}"
     )
     lines = (
         ("centralized IP (build + solve)", central_ms),
-        ("team mode: fused-map path grids (new map)", _median_ms([t.paths_map_s for t in ts])),
-        ("team mode: graph + partition", _median_ms([t.teams_s for t in ts])),
-        ("the same on the planner's blocks (exact)", _median_ms([e.teams_s for e in es])),
-        ("graph inputs apart: line of sight, every pair", _median_ms([t.sight_s for t in ts])),
-        ("graph inputs apart: Eq. 10 lengths by piece", _median_ms([t.pieces_s for t in ts])),
-        ("the same on the planner's blocks (exact)", _median_ms([e.pieces_s for e in es])),
-        ("the same from whole-graph fields (identical)", _median_ms([t.whole_s for t in ts])),
+        ("team mode: partition (Eq. 11, k, METIS, ids)", _median_ms([t.partition_s for t in ts])),
         ("team mode: per-team IPs, one after another", _median_ms([t.ip_s for t in ts])),
         ("team mode: slowest team's IP (in parallel)", _median_ms([t.slowest_ip_s for t in ts])),
+        ("team mode: Eq. 9-10 graph (sight + lengths)", _median_ms([t.graph_s for t in ts])),
+        ("graph inputs apart: line of sight, every pair", _median_ms([t.sight_s for t in ts])),
+        ("graph inputs apart: Eq. 10 lengths by piece", _median_ms([t.pieces_s for t in ts])),
+        ("the same from whole-graph fields (identical)", _median_ms([t.whole_s for t in ts])),
+        (f"the graph on {COARSE_PATH_CELL_M:g} m blocks", _median_ms([o.graph_s for o in opts])),
+        ("team mode: fused-map path grids (new map)", _median_ms([t.paths_map_s for t in ts])),
     )
     for what, ms in lines:
-        print(f"  median {what:44s} {ms:9.1f} ms")
-    # The issue's ratio: partition + per-team IPs over one centralized IP. The teams' IPs are
-    # independent (§IV: each team plans on its own), so with one leader per team they run at
-    # once and an iteration waits for the slowest; on one host they run one after another.
-    ratios = [
-        (f"partition + slowest team's IP ({tag})", [t.teams_s + t.slowest_ip_s for t in runs])
-        for tag, runs in ((f"{cell} m", ts), ("exact", es))
-    ] + [
-        ("partition + per-team IPs (one host)", [t.teams_s + t.ip_s for t in ts]),
-        ("per-team IPs alone, one after another", [t.ip_s for t in ts]),
-        ("slowest team's IP alone", [t.slowest_ip_s for t in ts]),
-    ]
+        print(f"  median {what:46s} {ms:9.1f} ms")
+    # The issue's ratio: partition + per-team IPs over one centralized IP. Both sides are the
+    # optimisers alone: the centralized IP's time leaves out the costing that feeds it (the
+    # distance fields from every robot), and the partition's leaves out Eq. 9-10's graph that
+    # feeds it (sight lines and path lengths: the same kind of map analysis), which is
+    # printed apart and in the lines after. The teams' IPs are independent (§IV: each team
+    # plans on its own), so with one leader per team they run at once and an iteration waits
+    # for the slowest; on one host they run one after another.
+    ratios = (
+        ("partition + slowest team's IP", [t.partition_s + t.slowest_ip_s for t in ts]),
+        ("partition + per-team IPs (one host)", [t.partition_s + t.ip_s for t in ts]),
+        ("graph + partition + slowest team's IP", [t.teams_s + t.slowest_ip_s for t in ts]),
+        (
+            f"the same, graph on {COARSE_PATH_CELL_M:g} m blocks",
+            [o.teams_s + o.slowest_ip_s for o in opts],
+        ),
+    )
     for what, values in ratios:
         print(f"  ratio {what:41s} / centralized IP = {_median_ms(values) / central_ms:7.3f}")
-    print("  target < 1 on the first line: the teams' leaders solve their IPs in parallel")
+    print(
+        "  target < 1 on the first line (the teams' leaders solve their IPs in parallel); "
+        "the third line adds the graph's map analysis"
+    )
     c_plan, t_plan = _median_ms([c.plan_s for c in cs]), _median_ms([t.plan_s for t in ts])
     print(
-        f"  whole planning step: centralized {c_plan:.0f} ms, team mode {t_plan:.0f} ms, "
-        f"ratio {t_plan / c_plan:.3f}"
+        f"  whole planning step (costing and graph included): centralized {c_plan:.0f} ms, "
+        f"team mode {t_plan:.0f} ms, ratio {t_plan / c_plan:.3f}"
     )  # fmt: skip
 
 

@@ -177,9 +177,9 @@ class TeamModePlanner:
         ugvs = [r for r in robots if r.kind != "mav"]
         flyers = [r for r in robots if r.kind == "mav"]
         leaders = {r.agent_id: mavs[r.agent_id].follows for r in flyers if r.agent_id in mavs}
-        teams = form_teams(
-            self.graph(floor, ugvs), leaders, self.formation, previous=self.assignment
-        )
+        graph = self.graph(floor, ugvs)
+        t_graph = time.perf_counter() - t0
+        teams = form_teams(graph, leaders, self.formation, previous=self.assignment)
         self.assignment = teams
         if self.on_teams is not None:
             self.on_teams(teams)
@@ -209,7 +209,9 @@ class TeamModePlanner:
                 )
             )
         plan = plans[0] if len(plans) == 1 else combine_plans(plans)
+        # "teams": Eq. 9-11's graph and the partition; "team_graph": the graph's part of it.
         plan.timings_s["teams"] = t_teams
+        plan.timings_s["team_graph"] = t_graph
         return plan
 
 

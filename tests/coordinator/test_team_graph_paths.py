@@ -7,6 +7,7 @@ import numpy as np
 import numpy.typing as npt
 import pytest
 
+from coordinator.allocation import make_allocator
 from coordinator.exploration import ExplorationConfig
 from coordinator.iteration_plan import RobotState
 from coordinator.team_graph import UgvGraph, pair_distances, planner_path_lengths
@@ -145,3 +146,13 @@ def test_team_mode_teams_equal_the_all_pairs_teams_on_random_offices(seed: int) 
     assert bool((full.distances_m > pair_distances(xy) + 1e-9).any())  # walls in between
     config = TeamFormationConfig(mode="auto", split_distance_m=4.0)
     assert form_teams(graph, {}, config) == form_teams(full, {}, config)
+
+
+def test_a_plan_times_the_graph_apart_within_team_formation() -> None:
+    """``team_graph`` (Eq. 9-10) is timed on its own and is part of ``teams``."""
+    cells = _walled()
+    unknown = np.full_like(cells, UNKNOWN)
+    plan = _team_mode(GEO).plan(
+        cells, unknown, _ugvs(XY), allocator=make_allocator("ip"), mavs={}
+    )  # fmt: skip
+    assert 0.0 < plan.timings_s["team_graph"] <= plan.timings_s["teams"]
