@@ -18,6 +18,11 @@ its own process group (a Ctrl-C at the agent's terminal ends the agent, which en
 through its pipe). Its standard input is a pipe from this agent: closing it (the agent
 ends, or is killed: the kernel closes it) tells the stand-in to hand back.
 
+The stand-in plans as the centre does: whenever the centre's token appears, the host asks
+it how it plans (``coord/settings``: its allocator and a ``--config`` file of its planning
+settings, :mod:`coordinator.services.settings`) and starts the stand-in with them. Before
+any answer, or after a stand-in started with them failed, it starts with the defaults.
+
 The stand-in hands back by itself when it sees the centre's token again, or a lower standby
 token: it ends, and this host reaps it. The host never starts a second one while the first
 runs; if it ended while the centre is still away (killed, or failed: its exit code is logged),
@@ -30,10 +35,13 @@ import contextlib
 import logging
 import math
 import subprocess
+import tempfile
 from collections.abc import Sequence
+from pathlib import Path
 
-from protocol import keys
+from protocol import codec, keys
 from protocol.loop import Clock, OwnerLoop, Presence
+from protocol.messages import PlannerSettings
 from protocol.port import BusPort
 
 __all__ = ["StandInHost"]
@@ -43,6 +51,8 @@ log = logging.getLogger(__name__)
 #: How long a stand-in gets to hand back after its host closed its pipe, before it is killed
 #: (it ends at its next turn; its team's next standby takes over either way).
 CLOSE_WAIT_S = 3.0
+#: How long the host waits for the centre's answer to a settings query.
+SETTINGS_QUERY_S = 2.0
 
 
 class StandInHost:
@@ -78,11 +88,40 @@ class StandInHost:
         self.started = 0
         self._process: subprocess.Popen[bytes] | None = None
         self._centre_lost_at: float | None = None
+        #: How the centre plans (its answer to the last settings query); None: defaults.
+        self.settings: PlannerSettings | None = None
+        self._started_with: PlannerSettings | None = None
+        self._loop: OwnerLoop | None = None
+        self._centre_was_present = False
+        self._files = tempfile.TemporaryDirectory(prefix="tandem-stand-in-")
 
     def watch(self, loop: OwnerLoop, bus: BusPort) -> None:
         """Watch the standby tokens (apart from the coordinators') and declare this one's."""
         loop.watch(keys.alive_pattern(self.fleet, "standby"), presence=self.standby)
         bus.declare_token(keys.alive_key(self.fleet, "standby", self.agent_id, bus.zid))
+        self._loop = loop
+
+    def take_settings(self, key: str, payload: bytes) -> None:
+        """An answer to the settings query: kept if the centre gave it."""
+        settings = codec.decode(payload, PlannerSettings)
+        if settings.issuer != keys.COORD_ID:
+            return  # a stand-in's: it has the centre's, or the defaults
+        if settings != self.settings:
+            log.info(
+                "%s: a stand-in would plan as the centre does: allocator %s",
+                self.agent_id,
+                settings.allocator,
+            )
+        self.settings = settings
+
+    def stand_in_command(self) -> list[str]:
+        """The stand-in's command line: ``command`` and how the centre plans, if known."""
+        settings = self.settings
+        if settings is None:
+            return list(self.command)
+        path = Path(self._files.name) / "centre.toml"
+        path.write_text(settings.config_toml, encoding="utf-8")
+        return [*self.command, "--allocator", settings.allocator, "--config", str(path)]
 
     @property
     def running(self) -> bool:
@@ -97,6 +136,10 @@ class StandInHost:
     def tick(self, *, centre_present: bool, centre_seen: bool) -> None:
         """One election: start the stand-in when due, reap it when it handed back."""
         self._reap()
+        if centre_present and not self._centre_was_present and self._loop is not None:
+            key = keys.coord_key(self.fleet, keys.SETTINGS_TOPIC)
+            self._loop.ask(key, self.take_settings, timeout_s=SETTINGS_QUERY_S)
+        self._centre_was_present = centre_present
         now = self.clock()
         if centre_present or not centre_seen:
             self._centre_lost_at = None
@@ -113,8 +156,9 @@ class StandInHost:
             self.agent_id,
         )
         # Its own session: Ctrl-C at this terminal reaches the agent, which closes the pipe.
+        self._started_with = self.settings
         self._process = subprocess.Popen(
-            self.command, stdin=subprocess.PIPE, start_new_session=True
+            self.stand_in_command(), stdin=subprocess.PIPE, start_new_session=True
         )
         self.started += 1
 
@@ -127,6 +171,14 @@ class StandInHost:
         )
         self._close_pipe(process)
         self._process = None
+        # A failure exit (a bad allocator, a config it refused), not a signal (killed -9).
+        if process.returncode > 0 and self._started_with is not None:
+            log.warning(
+                "%s: the stand-in failed with the centre's settings: the next starts with "
+                "the defaults",
+                self.agent_id,
+            )
+            self.settings = None
         if self._centre_lost_at is not None:
             # The delay starts again: a stand-in that fails at once (a bad world, a broken
             # install) is retried every ``after_s``, not at every turn of the loop.
@@ -135,17 +187,19 @@ class StandInHost:
     def close(self) -> None:
         """Tell a running stand-in to hand back (close its pipe); kill it if it lingers."""
         process, self._process = self._process, None
-        if process is None:
-            return
-        self._close_pipe(process)
-        try:
-            process.wait(CLOSE_WAIT_S)
-        except subprocess.TimeoutExpired:
-            log.warning(
-                "%s: the stand-in did not end in %.0f s: killing it", self.agent_id, CLOSE_WAIT_S
-            )
-            process.kill()
-            process.wait()
+        if process is not None:
+            self._close_pipe(process)
+            try:
+                process.wait(CLOSE_WAIT_S)
+            except subprocess.TimeoutExpired:
+                log.warning(
+                    "%s: the stand-in did not end in %.0f s: killing it",
+                    self.agent_id,
+                    CLOSE_WAIT_S,
+                )
+                process.kill()
+                process.wait()
+        self._files.cleanup()
 
     @staticmethod
     def _close_pipe(process: subprocess.Popen[bytes]) -> None:

@@ -258,6 +258,13 @@ def main(argv: Sequence[str] | None = None) -> int:
         config = _config(args, words)
         world_id = map_fingerprint(world) if args.world_id is None else args.world_id
         config = dataclasses.replace(config, world_id=world_id)
+        if config.stand_in_for:
+            logging.getLogger(PROG).info(
+                "standing in for the central coordinator, hosted by %s: the %s allocator, teams %s",
+                config.stand_in_for,
+                args.allocator,
+                config.teams.mode,
+            )
         with Bus(bus_config_from_args(args), stop=stop) as bus, _recording(args, bus, config):
             coordinator = ExplorationCoordinator(
                 bus,

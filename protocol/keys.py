@@ -39,6 +39,8 @@ ROLES: Final = ("agent", "coordinator", "router", "standby")
 COORD_ID: Final = "coord"
 #: The coordinator topic that team membership is published on.
 TEAMS_TOPIC: Final = "teams"
+#: The coordinator's topic for how it plans (a stand-in's allocator and config, issue 11).
+SETTINGS_TOPIC: Final = "settings"
 Stream = Literal["pose", "map", "status", "assign", "report", "track", "route", "inspection-report"]
 Role = Literal["agent", "coordinator", "router", "standby"]
 

@@ -61,6 +61,7 @@ class Endpoints:
         finishing: Callable[[], bool],
         teams: TeamsBroadcast | None = None,
         ident: str = keys.COORD_ID,
+        settings: bytes | None = None,
     ) -> None:
         self.bus = bus
         self.loop = loop
@@ -73,6 +74,8 @@ class Endpoints:
         self.finishing = finishing
         self.teams = teams
         self.ident = ident
+        #: The answer to a settings query (:mod:`coordinator.services.settings`); None: none.
+        self.settings = settings
 
     def declare(self) -> None:
         """Subscribe, watch, serve and declare the publishers and the coordinator's token."""
@@ -87,12 +90,18 @@ class Endpoints:
         self.loop.serve(keys.coord_key(fleet, "map/snapshot"), self.broadcast.answer_snapshot)
         self.loop.serve(keys.coord_key(fleet, "elevated/snapshot"), self.broadcast.answer_elevated)
         self.loop.serve(status_key, self.answer_status)
+        if self.settings is not None:
+            self.loop.serve(keys.coord_key(fleet, keys.SETTINGS_TOPIC), self.answer_settings)
         self.bus.publisher(self.broadcast.map_key, "map")
         self.bus.publisher(self.broadcast.elevated_key, "map")
         self.bus.publisher(status_key, "control")
         if self.teams is not None:
             self.teams.declare()
         self.bus.declare_token(keys.alive_key(fleet, "coordinator", self.ident, self.bus.zid))
+
+    def answer_settings(self, request: PendingQuery) -> bytes | None:
+        """How this coordinator plans, for the UGVs that may stand in for it."""
+        return self.settings
 
     def dropped(self, agent_id: str) -> None:
         """An agent's last token went: it is not ready, and its goal returns to the pool."""

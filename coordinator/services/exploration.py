@@ -44,6 +44,7 @@ from coordinator.services.orders import IterationOrders
 from coordinator.services.report_wait import await_reports, missing_text
 from coordinator.services.run_result import IterationInfo, RunResult
 from coordinator.services.sender_maps import SenderLayers
+from coordinator.services.settings import settings_payload
 from coordinator.services.stand_in import StandInRole
 from coordinator.services.team import MavTeam
 from coordinator.services.team_log import TeamLog, unallottable_goals
@@ -101,13 +102,9 @@ class ExplorationCoordinator:
         self.planner: TeamPlanner | TeamModePlanner
         if isinstance(self.fusion, SenderLayers):
             self.planner = TeamModePlanner(
-                geometry,
-                config.exploration,
-                config.team,
-                config.teams,
-                self.fusion,
+                geometry, config.exploration, config.team, config.teams, self.fusion,
                 on_teams=on_teams,
-            )
+            )  # fmt: skip
         else:
             self.planner = TeamPlanner(geometry, config.exploration, config.team)
         #: The teams of each iteration (team mode).
@@ -174,6 +171,7 @@ class ExplorationCoordinator:
             finishing=lambda: self._finishing,
             teams=self.teams,
             ident=config.issuer,
+            settings=settings_payload(config, allocator.name),
         )
         self.rejected = self.loop.rejected
         self._iteration = 0

@@ -34,7 +34,12 @@ from protocol.messages.fleet import (
 )
 from protocol.messages.inspection import InspectionReport, Route
 from protocol.messages.mapping import DETECTED, LAYERS, MAX_DELTA_CELLS, Layer, MapDelta
-from protocol.messages.teams import MAX_TEAM_AGENTS, TeamMembership
+from protocol.messages.teams import (
+    MAX_SETTINGS_BYTES,
+    MAX_TEAM_AGENTS,
+    PlannerSettings,
+    TeamMembership,
+)
 from protocol.messages.tracking import MAX_TRACK_BYTES, MAX_TRACK_RECORDS, TrackRound
 from protocol.messages_tracking import TrackRecord
 
@@ -45,6 +50,7 @@ __all__ = [
     "LAYERS",
     "MAX_DELTA_CELLS",
     "MAX_PATH_POINTS",
+    "MAX_SETTINGS_BYTES",
     "MAX_STATUS_PATH_POINTS",
     "MAX_TEAM_AGENTS",
     "MAX_TRACK_BYTES",
@@ -64,6 +70,7 @@ __all__ = [
     "MapDelta",
     "Message",
     "Outcome",
+    "PlannerSettings",
     "Pose",
     "Refusal",
     "RefusalReason",
@@ -89,6 +96,7 @@ Message = (
     | TrackRecord
     | Refusal
     | TeamMembership
+    | PlannerSettings
 )
 MESSAGE_TYPES: Final[tuple[type[Message], ...]] = (
     Pose,
@@ -103,4 +111,5 @@ MESSAGE_TYPES: Final[tuple[type[Message], ...]] = (
     TrackRecord,
     Refusal,
     TeamMembership,
+    PlannerSettings,
 )

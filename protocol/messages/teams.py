@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import tomllib
 from dataclasses import dataclass, field
 from typing import ClassVar, Final
 
@@ -106,3 +107,35 @@ class TeamMembership:
         )
 
     __hash__ = None  # type: ignore[assignment]  # holds arrays: not hashable
+
+
+#: Longest planning configuration a :class:`PlannerSettings` carries (TOML text, bytes).
+MAX_SETTINGS_BYTES: Final = 16 * 1024
+
+
+@dataclass(frozen=True, slots=True, kw_only=True)
+class PlannerSettings:
+    """How a coordinator plans, for the UGVs that may stand in for it (issue 11).
+
+    The central coordinator answers queries on ``coord/settings`` with its own: the
+    allocator's name and its planning configuration as the TOML text of a
+    ``tandem-coordinator --config`` file (the iteration limit and timeouts, ``[exploration]``,
+    ``[team]``, ``[teams]``). A UGV that hosts a stand-in starts it with them, so a team cut
+    off from the centre plans as the centre did. ``issuer`` is the coordinator that answered
+    (:data:`protocol.keys.COORD_ID` for the centre; a stand-in answers with its host's id).
+    """
+
+    issuer: str
+    allocator: str
+    config_toml: str
+
+    def __post_init__(self) -> None:
+        check_id(self.issuer, "issuer")
+        check_id(self.allocator, "allocator")
+        size = len(self.config_toml.encode("utf-8"))
+        if size > MAX_SETTINGS_BYTES:
+            raise OversizedError(f"config_toml holds {size} bytes, more than {MAX_SETTINGS_BYTES}")
+        try:
+            tomllib.loads(self.config_toml)
+        except tomllib.TOMLDecodeError as exc:
+            raise FieldError(f"config_toml is not valid TOML: {exc}") from exc

@@ -5,12 +5,15 @@ from __future__ import annotations
 import select
 import subprocess
 import sys
+import time
+from pathlib import Path
 
 import pytest
 
 from agents.stand_in import StandInHost
 from protocol import codec
-from protocol.messages import Assignment, Report
+from protocol.errors import ProtocolError
+from protocol.messages import Assignment, PlannerSettings, Report
 from tests.agents.test_explorer import _coord_delta, _wired
 from tests.protocol.fake_port import FakePort
 
@@ -102,6 +105,75 @@ def test_a_stand_in_that_ended_is_reaped_and_can_start_again() -> None:
     clock.now = 3.5
     host.tick(centre_present=False, centre_seen=True)
     assert host.started == 2
+    host.close()
+
+
+# -- planning as the centre does ------------------------------------------------------------
+
+
+def _settings(issuer: str = "coord", allocator: str = "incremental") -> bytes:
+    toml = 'max_iterations = 40\n[teams]\nmode = "auto"\n'
+    return codec.encode(PlannerSettings(issuer=issuer, allocator=allocator, config_toml=toml))
+
+
+def test_the_stand_in_gets_the_centres_allocator_and_config() -> None:
+    """The centre's answer is kept (a stand-in's is not) and its command line carries the
+    centre's allocator and a --config file of its settings."""
+    host = _host(_Clock())
+    assert host.stand_in_command() == UNTIL_EOF
+    host.take_settings("f/coord/settings", _settings())
+    host.take_settings("f/coord/settings", _settings(issuer="ugv1", allocator="nearest"))
+    command = host.stand_in_command()
+    try:
+        assert command[: len(UNTIL_EOF)] == UNTIL_EOF
+        assert command[len(UNTIL_EOF) : -1] == ["--allocator", "incremental", "--config"]
+        assert Path(command[-1]).read_text(encoding="utf-8").startswith("max_iterations = 40")
+    finally:
+        host.close()
+    assert not Path(command[-1]).exists()  # the file goes with the host
+
+
+def test_a_malformed_settings_answer_is_rejected() -> None:
+    """Bad TOML in the answer raises a ProtocolError (the loop counts it) and keeps none."""
+    host = _host(_Clock())
+    bad = codec.encode(PlannerSettings(issuer="coord", allocator="ip", config_toml="x = 1"))
+    bad = bad.replace(b"x = 1", b"x = =")
+    with pytest.raises(ProtocolError, match="TOML"):
+        host.take_settings("f/coord/settings", bad)
+    assert host.settings is None
+    host.close()
+
+
+def test_the_settings_are_asked_when_the_centre_appears() -> None:
+    """Each time the centre's token appears the host asks it how it plans, once."""
+    port = FakePort()
+    agent = _wired(port)
+    host = _host(_Clock())
+    host.watch(agent.loop, port)
+    for present in (True, True, False, True):
+        host.tick(centre_present=present, centre_seen=True)
+        deadline = time.monotonic() + 10.0
+        while agent.loop.asking() and time.monotonic() < deadline:
+            time.sleep(0.01)  # the query runs on its own thread
+    asked = [key for key in port.queries if key.endswith("/coord/settings")]
+    assert len(asked) == 2
+    host.close()
+
+
+def test_a_stand_in_failing_with_the_centres_settings_falls_back_to_the_defaults() -> None:
+    """A stand-in that exits with an error under the centre's settings (an allocator this
+    install lacks, say) is followed by one with the defaults, not the same failure again."""
+    clock = _Clock()
+    failing = [sys.executable, "-c", "raise SystemExit(2)"]
+    host = StandInHost("ugv1", fleet="f", after_s=1.0, command=failing, clock=clock)
+    host.take_settings("f/coord/settings", _settings())
+    host.tick(centre_present=False, centre_seen=True)
+    clock.now = 2.0
+    host.tick(centre_present=False, centre_seen=True)
+    assert host.started == 1
+    host._process.wait(30)  # type: ignore[union-attr]
+    host.tick(centre_present=False, centre_seen=True)
+    assert host.settings is None and host.stand_in_command() == failing
     host.close()
 
 

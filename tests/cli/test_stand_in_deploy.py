@@ -95,6 +95,9 @@ def test_a_stand_in_keeps_the_team_exploring_and_hands_back(tmp_path: Path) -> N
         assert "-> coord (epoch" in text, text  # the centre took it back, above the stand-in
         assert "the coordinator says the run completed" in text
     assert "handing back: the central coordinator is back" in logs["ugv1"].text()
+    # The stand-in planned as the centre does (its --allocator), not with the defaults.
+    assert "a stand-in would plan as the centre does: allocator nearest" in logs["ugv1"].text()
+    assert "the nearest allocator" in logs["ugv1"].text()
     summary = json.loads((out / "summary.json").read_text())
     assert summary["completed"]
     assert summary["coverage"]["floor"] >= 0.95  # in one process: 0.966
