@@ -45,7 +45,7 @@ class CoarseIterationPlanner(StagedPlanner[Windows]):
         self.grids = CoarsePlanner(geometry, config.robot_radius_m, config.planning_cell_m)
         self.frontier_tracker = FrontierTracker(
             geometry,
-            min_size_cells=config.min_frontier_cells,
+            min_size_cells=config.min_frontier_cells(geometry.resolution_m),
             goal_spacing_m=config.goal_spacing_m,
             snap_radius_m=config.snap_radius_m,
         )

@@ -44,7 +44,7 @@ class ExactIterationPlanner(StagedPlanner[npt.NDArray[np.bool_]]):
             cells,
             self.geometry,
             grids,
-            min_size_cells=config.min_frontier_cells,
+            min_size_cells=config.min_frontier_cells(self.geometry.resolution_m),
             goal_spacing_m=config.goal_spacing_m,
             snap_radius_m=config.snap_radius_m,
         )

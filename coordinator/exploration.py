@@ -50,10 +50,16 @@ class ExplorationConfig:
         planning_cell_m: block side of the coarse planner; None derives it from the robot
             radius (:func:`gridmap.coarse_planner.default_planning_cell_m`). The exact
             planner ignores it.
+        min_frontier_m: the shortest frontier that becomes a goal, in metres: a frontier of
+            fewer than :meth:`min_frontier_cells` cells is dropped (a gap in a dotted wall, a
+            slit between shelves). A count of cells would mean 9 cm on a 0.03 m map and 30 cm
+            on a 0.1 m one; explore_lite's ``min_frontier_size`` is in metres for the same
+            reason, scaled by the map's resolution (its changelog, 2.1.1). 0.3 m is the three
+            cells of the 0.1 m built-in maps.
     """
 
     robot_radius_m: float = 0.2
-    min_frontier_cells: int = 3
+    min_frontier_m: float = 0.3
     goal_spacing_m: float = 1.0
     snap_radius_m: float = 0.5
     blacklist_radius_m: float = 0.5
@@ -61,14 +67,13 @@ class ExplorationConfig:
     planning_cell_m: float | None = None
 
     def __post_init__(self) -> None:
-        for name in ("robot_radius_m", "goal_spacing_m", "snap_radius_m", "blacklist_radius_m"):
+        for name in (
+            "robot_radius_m", "min_frontier_m", "goal_spacing_m", "snap_radius_m",
+            "blacklist_radius_m",
+        ):  # fmt: skip
             value = getattr(self, name)
             if not (math.isfinite(value) and value >= 0):
                 raise CoordinatorError(f"{name} must be a finite number >= 0, got {value}")
-        if self.min_frontier_cells < 1:
-            raise CoordinatorError(
-                f"min_frontier_cells must be >= 1, got {self.min_frontier_cells}"
-            )
         if self.planner not in PLANNERS:
             raise CoordinatorError(
                 f"planner must be one of {sorted(PLANNERS)}, got {self.planner!r}"
@@ -79,6 +84,11 @@ class ExplorationConfig:
                 f"planning_cell_m must be a finite number > 0 or None (from the robot "
                 f"radius), got {cell}"
             )
+
+    def min_frontier_cells(self, resolution_m: float) -> int:
+        """The fewest cells a frontier of a map of ``resolution_m`` needs (at least 1)."""
+        # Rounded first: 0.3 / 0.03 is 10.000000000000002 in floats, and means 10 cells.
+        return max(1, math.ceil(round(self.min_frontier_m / resolution_m, 6)))
 
     @classmethod
     def from_file(cls, path: str | Path) -> ExplorationConfig:
