@@ -15,9 +15,10 @@ position); the map and the odometry stay, so a coordinator that comes back, or a
 rebuilds its map from this agent's snapshot and continues after its last iteration.
 
 A kind of explorer that maps another layer or flies (:class:`agents.mav.MavAgent`) changes
-the hooks: :attr:`ExplorerAgent.layer` (what its deltas are of), :meth:`_plan_map` (the grid
-its paths are checked and planned on), :meth:`_after_wait` (what it does once the plan's map
-is in), :meth:`_check_assignment` and :meth:`_executed`.
+the hooks: :attr:`ExplorerAgent.layer` (what its deltas are of), :meth:`_plan_window` (the
+grid its paths are checked and planned on, read only where a check needs it),
+:meth:`_after_wait` (what it does once the plan's map is in), :meth:`_check_assignment` and
+:meth:`_executed`.
 """
 
 from __future__ import annotations
@@ -33,7 +34,7 @@ import numpy.typing as npt
 
 from agents.backend import PathPlanner, RangeSensor, VehicleBackend, VehiclePose
 from agents.base import AgentConfig, VehicleAgent
-from gridmap.paths import path_blocked
+from gridmap.paths import path_blocked_in
 from gridmap.replica import MapReplica, MapWriter
 from protocol import codec, keys
 from protocol.errors import BusError, ProtocolError
@@ -229,7 +230,8 @@ class ExplorerAgent(VehicleAgent):
             return None
         pose = self.vehicle.pose()
         polyline = [(pose.x_m, pose.y_m), *((float(x), float(y)) for x, y in assignment.path_xy)]
-        if path_blocked(self._plan_map(), self.geometry, polyline, self.planner.robot_radius_m):
+        radius_m = self.planner.robot_radius_m
+        if path_blocked_in(self._plan_window, self.geometry, polyline, radius_m):
             log.info(
                 "%s: the coordinator's path of iteration %d is blocked on my map: re-planning",
                 self.config.agent_id,
@@ -239,8 +241,16 @@ class ExplorerAgent(VehicleAgent):
         return polyline
 
     def _plan_map(self) -> npt.NDArray[np.int8]:
-        """The grid paths are checked and planned on: the coordinator's map joined with own."""
-        return np.maximum(self.coord_map.cells, self.own_cells)
+        """The grid paths are checked and planned on (all of :meth:`_plan_window`)."""
+        return self._plan_window(slice(None), slice(None))
+
+    def _plan_window(self, rows: slice, cols: slice) -> npt.NDArray[np.int8]:
+        """The plan map's cells ``[rows, cols]``: the coordinator's map joined with own.
+
+        A path check reads only the box around the path (:func:`gridmap.paths.path_blocked_in`),
+        so the join is made there, not on the whole grid.
+        """
+        return np.maximum(self.coord_map.cells[rows, cols], self.own_cells[rows, cols])
 
     def _after_wait(self, assignment: Assignment) -> list[tuple[float, float]] | None:
         """The path to drive once the plan's map is in; None: plan one (the UGV's way)."""

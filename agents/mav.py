@@ -174,8 +174,9 @@ class MavAgent(ExplorerAgent):
         """The elevated layer this MAV knows: the coordinator's broadcasts joined with own."""
         return np.maximum(self.coord_elevated.cells, self.own_cells)
 
-    def _plan_map(self) -> npt.NDArray[np.int8]:
-        return air_cells(self.coord_map.cells, self.elevated_cells)
+    def _plan_window(self, rows: slice, cols: slice) -> npt.NDArray[np.int8]:
+        elevated = np.maximum(self.coord_elevated.cells[rows, cols], self.own_cells[rows, cols])
+        return air_cells(self.coord_map.cells[rows, cols], elevated)
 
     def _check_assignment(self, assignment: Assignment) -> None:
         if assignment.has_goal and assignment.role not in MAV_ROLES:

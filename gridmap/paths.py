@@ -10,9 +10,10 @@ straight run are dropped, so the polyline passes through the same cell centres),
 
 from __future__ import annotations
 
+import functools
 import itertools
 import math
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 
 import numpy as np
 import numpy.typing as npt
@@ -20,7 +21,10 @@ import numpy.typing as npt
 from gridmap.errors import PlanningError
 from protocol.grid import OCCUPIED, GridGeometry
 
-__all__ = ["cell_path_polyline", "path_blocked"]
+__all__ = ["Window", "cell_path_polyline", "path_blocked", "path_blocked_in"]
+
+#: ``window(rows, cols)``: a map's cells ``[rows, cols]`` (see :func:`path_blocked_in`).
+Window = Callable[[slice, slice], npt.NDArray[np.int8]]
 
 
 def cell_path_polyline(
@@ -81,6 +85,24 @@ def path_blocked(
         raise PlanningError(
             f"cells shape {grid.shape} does not match geometry {(geometry.height, geometry.width)}"
         )
+    return path_blocked_in(lambda rows, cols: grid[rows, cols], geometry, path_xy, radius_m)
+
+
+def path_blocked_in(
+    window: Window,
+    geometry: GridGeometry,
+    path_xy: npt.NDArray[np.floating] | Sequence[tuple[float, float]],
+    radius_m: float,
+) -> bool:
+    """:func:`path_blocked` on a map read only where the check needs it.
+
+    ``window(rows, cols)`` gives the map's cells ``[rows, cols]`` (two slices within the
+    grid): the map is read once, on the polyline's bounding box grown by the radius, so an
+    owner whose map is a join of grids joins only that box, not the whole grid.
+
+    Raises:
+        PlanningError: as :func:`path_blocked` (but the map's shape is not checked).
+    """
     if not (math.isfinite(radius_m) and radius_m >= 0):
         raise PlanningError(f"radius_m must be a finite number >= 0, got {radius_m}")
     pts = np.asarray(path_xy, dtype=np.float64)
@@ -92,27 +114,48 @@ def path_blocked(
     rest = _cells_along(pts[1:], geometry)
     if first is None or rest is None:
         return True
-    reach = math.floor(radius_m / geometry.resolution_m)
+    res = geometry.resolution_m
+    reach = math.floor(radius_m / res)
     # Only the cells within reach of the polyline are read: test those, not the whole grid.
     along = np.concatenate([first, rest])
-    x0, y0 = np.maximum(along.min(axis=0) - reach, 0)
-    x1, y1 = along.max(axis=0) + reach + 1
-    occupied = grid[y0:y1, x0:x1] == OCCUPIED  # cell (ix, iy) is [iy - y0, ix - x0]
+    x0, y0 = (int(v) for v in np.maximum(along.min(axis=0) - reach, 0))
+    x1, y1 = (
+        int(v) for v in np.minimum(along.max(axis=0) + reach + 1, (geometry.width, geometry.height))
+    )
+    occupied = np.asarray(window(slice(y0, y1), slice(x0, x1))) == OCCUPIED
+    if occupied.shape != (y1 - y0, x1 - x0):
+        raise PlanningError(
+            f"the window for rows {y0}:{y1}, columns {x0}:{x1} has shape {occupied.shape}"
+        )
     if bool(occupied[first[:, 1] - y0, first[:, 0] - x0].any()):
         return True
-    offsets = [
-        (dx, dy)
-        for dy in range(-reach, reach + 1)
-        for dx in range(-reach, reach + 1)
-        if (dx * dx + dy * dy) * geometry.resolution_m**2 <= radius_m**2
-    ]
-    for dx, dy in offsets:
-        ix = rest[:, 0] + dx
-        iy = rest[:, 1] + dy
-        on = (ix >= 0) & (ix < geometry.width) & (iy >= 0) & (iy < geometry.height)
-        if bool(occupied[iy[on] - y0, ix[on] - x0].any()):
+    # The disc of cell offsets (dx, dy) within the radius is, row by row, a run of dx:
+    # count the occupied cells of each run from the row's prefix sums, all cells at once.
+    before = np.zeros((occupied.shape[0], occupied.shape[1] + 1), dtype=np.int32)
+    np.cumsum(occupied, axis=1, dtype=np.int32, out=before[:, 1:])
+    ix = rest[:, 0] - x0
+    iy = rest[:, 1] - y0
+    for dy, half in _disc_rows(reach, res, radius_m):
+        row = iy + dy
+        on = (row >= 0) & (row < occupied.shape[0])
+        lo = np.maximum(ix[on] - half, 0)
+        hi = np.minimum(ix[on] + half + 1, occupied.shape[1])
+        counts = before[row[on], hi] - before[row[on], lo]
+        if bool((counts > 0).any()):
             return True
     return False
+
+
+@functools.lru_cache(maxsize=32)
+def _disc_rows(reach: int, res: float, radius_m: float) -> tuple[tuple[int, int], ...]:
+    """(dy, half): the offsets (dx, dy), |dx|, |dy| <= reach, whose centres are within
+    ``radius_m`` (the planner's rule, in its own float arithmetic) are |dx| <= half."""
+    rows = []
+    for dy in range(-reach, reach + 1):
+        inside = [dx for dx in range(reach + 1) if (dx * dx + dy * dy) * res**2 <= radius_m**2]
+        if inside:
+            rows.append((dy, max(inside)))
+    return tuple(rows)
 
 
 def _cells_along(
@@ -131,5 +174,7 @@ def _cells_along(
     iy = np.floor((xy[:, 1] - geometry.origin_y_m) / res).astype(np.int64)
     if bool(((ix < 0) | (ix >= geometry.width) | (iy < 0) | (iy >= geometry.height)).any()):
         return None
-    found: npt.NDArray[np.int64] = np.unique(np.stack([ix, iy], axis=1), axis=0)
+    # Distinct (ix, iy) in their lexicographic order, as one sorted key per cell.
+    key = np.unique(ix * geometry.height + iy)
+    found: npt.NDArray[np.int64] = np.stack([key // geometry.height, key % geometry.height], axis=1)
     return found

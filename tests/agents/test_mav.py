@@ -288,6 +288,28 @@ def test_modes_follow_the_roles() -> None:
     assert modes == ["passive", "active", "passive", "active", "passive", "passive"]
 
 
+def test_the_air_map_read_by_a_window_is_that_window_of_the_whole_air_map() -> None:
+    """The path check's window of the plan map is the same box of the whole air map."""
+    rng = np.random.default_rng(3)
+    values = np.array([UNKNOWN, FREE, OCCUPIED], dtype=np.int8)
+    floor = values[rng.integers(0, 3, GEOMETRY.size)]
+    elevated = np.array([UNKNOWN, 0, DETECTED, 100], dtype=np.int8)[
+        rng.integers(0, 4, GEOMETRY.size)
+    ]
+    port = FakePort()
+    agent = _mav(port, _Sensors(_observation(range(0, 60, 3), [100, 0] * 10, detected=[7, 8])))
+    port.deliver(COORD_MAP, codec.encode(_coord("floor", dict(enumerate(floor.tolist())))))
+    port.deliver(
+        COORD_ELEVATED, codec.encode(_coord("elevated", dict(enumerate(elevated.tolist()))))
+    )
+    agent.loop.drain()
+    agent._sense([agent.vehicle.pose()])
+    whole = air_cells(agent.coord_map.cells, agent.elevated_cells)
+    assert bool((agent.own_cells != UNKNOWN).any()) and bool((whole == OCCUPIED).any())
+    np.testing.assert_array_equal(agent._plan_map(), whole)
+    np.testing.assert_array_equal(agent._plan_window(slice(1, 5), slice(2, 9)), whole[1:5, 2:9])
+
+
 def test_a_lost_elevated_broadcast_fetches_the_elevated_snapshot() -> None:
     """An elevated broadcast past a missing one is not joined: the snapshot is fetched."""
     snap = codec.encode(_coord("elevated", {_cell(2, 2): 100}, seq=4))
