@@ -11,7 +11,6 @@ straight run are dropped, so the polyline passes through the same cell centres),
 from __future__ import annotations
 
 import functools
-import itertools
 import math
 from collections.abc import Callable, Sequence
 
@@ -110,18 +109,16 @@ def path_blocked_in(
         raise PlanningError("path_xy must be an (n, 2) array of finite coordinates")
     if len(pts) < 2:
         return False
-    first = _cells_along(pts[:2], geometry)
-    rest = _cells_along(pts[1:], geometry)
-    if first is None or rest is None:
+    along = _cells_along(pts, geometry)
+    if along is None:
         return True
+    first, rest = along
     res = geometry.resolution_m
     reach = math.floor(radius_m / res)
     # Only the cells within reach of the polyline are read: test those, not the whole grid.
-    along = np.concatenate([first, rest])
-    x0, y0 = (int(v) for v in np.maximum(along.min(axis=0) - reach, 0))
-    x1, y1 = (
-        int(v) for v in np.minimum(along.max(axis=0) + reach + 1, (geometry.width, geometry.height))
-    )
+    x0, y0 = (int(v) for v in np.maximum(np.minimum(first.min(0), rest.min(0)) - reach, 0))
+    top = np.maximum(first.max(0), rest.max(0)) + reach + 1
+    x1, y1 = (int(v) for v in np.minimum(top, (geometry.width, geometry.height)))
     occupied = np.asarray(window(slice(y0, y1), slice(x0, x1))) == OCCUPIED
     if occupied.shape != (y1 - y0, x1 - x0):
         raise PlanningError(
@@ -129,52 +126,63 @@ def path_blocked_in(
         )
     if bool(occupied[first[:, 1] - y0, first[:, 0] - x0].any()):
         return True
-    # The disc of cell offsets (dx, dy) within the radius is, row by row, a run of dx:
-    # count the occupied cells of each run from the row's prefix sums, all cells at once.
+    # The disc of cell offsets (dx, dy) within the radius is, row by row, a run of dx: the
+    # occupied cells of each run are a difference of the row's prefix sums; every path cell
+    # and every row of its disc at once.
     before = np.zeros((occupied.shape[0], occupied.shape[1] + 1), dtype=np.int32)
     np.cumsum(occupied, axis=1, dtype=np.int32, out=before[:, 1:])
-    ix = rest[:, 0] - x0
-    iy = rest[:, 1] - y0
-    for dy, half in _disc_rows(reach, res, radius_m):
-        row = iy + dy
-        on = (row >= 0) & (row < occupied.shape[0])
-        lo = np.maximum(ix[on] - half, 0)
-        hi = np.minimum(ix[on] + half + 1, occupied.shape[1])
-        counts = before[row[on], hi] - before[row[on], lo]
-        if bool((counts > 0).any()):
-            return True
-    return False
+    dys, halves = _disc_rows(reach, res, radius_m)
+    rows = (rest[:, 1:2] - y0) + dys
+    cols = rest[:, 0:1] - x0
+    lo = np.maximum(cols - halves, 0)
+    hi = np.minimum(cols + halves + 1, occupied.shape[1])
+    on = (rows >= 0) & (rows < occupied.shape[0])
+    rows, lo, hi = rows[on], lo[on], hi[on]
+    return bool((before[rows, hi] > before[rows, lo]).any())
 
 
 @functools.lru_cache(maxsize=32)
-def _disc_rows(reach: int, res: float, radius_m: float) -> tuple[tuple[int, int], ...]:
-    """(dy, half): the offsets (dx, dy), |dx|, |dy| <= reach, whose centres are within
-    ``radius_m`` (the planner's rule, in its own float arithmetic) are |dx| <= half."""
+def _disc_rows(
+    reach: int, res: float, radius_m: float
+) -> tuple[npt.NDArray[np.int64], npt.NDArray[np.int64]]:
+    """(dy, half) per row of the disc: the offsets (dx, dy), |dx|, |dy| <= reach, whose
+    centres are within ``radius_m`` (the planner's rule, in its own float arithmetic) are
+    those with |dx| <= half."""
     rows = []
     for dy in range(-reach, reach + 1):
         inside = [dx for dx in range(reach + 1) if (dx * dx + dy * dy) * res**2 <= radius_m**2]
         if inside:
             rows.append((dy, max(inside)))
-    return tuple(rows)
+    table = np.array(rows, dtype=np.int64).reshape(-1, 2)
+    table.flags.writeable = False
+    return table[:, 0], table[:, 1]
 
 
 def _cells_along(
     pts: npt.NDArray[np.float64], geometry: GridGeometry
-) -> npt.NDArray[np.int64] | None:
-    """The distinct cells a polyline passes, sampled at half a cell; None if it leaves the grid."""
+) -> tuple[npt.NDArray[np.int64], npt.NDArray[np.int64]] | None:
+    """The (ix, iy) cells of the first segment and of the rest of a polyline, sampled at half
+    a cell (with repeats); None if either leaves the grid."""
     res = geometry.resolution_m
-    samples = [pts[:1]]
-    for a, b in itertools.pairwise(pts):
-        length = float(np.hypot(*(b - a)))
-        n = max(1, math.ceil(length / (0.5 * res)))
-        t = np.arange(1, n + 1, dtype=np.float64)[:, None] / n
-        samples.append(a + t * (b - a))
-    xy = np.concatenate(samples)
+    lo = np.array([geometry.origin_x_m, geometry.origin_y_m]) - res
+    hi = lo + np.array([geometry.width + 2, geometry.height + 2]) * res
+    if bool(((pts < lo) | (pts > hi)).any()):
+        # A vertex a cell or more off the grid: its own sample is off too (and its segments,
+        # which could be of any length, are never sampled).
+        return None
+    steps = pts[1:] - pts[:-1]
+    n = np.maximum(1, np.ceil(np.hypot(steps[:, 0], steps[:, 1]) / (0.5 * res))).astype(np.int64)
+    # Sample k of n along a segment is at a + (k / n) (b - a), k = 1..n.
+    seg = np.repeat(np.arange(len(steps)), n)
+    k = np.arange(1, seg.size + 1) - np.repeat(np.cumsum(n) - n, n)
+    t = k.astype(np.float64) / n[seg]
+    xy = np.concatenate([pts[:2], pts[:-1][seg] + t[:, None] * steps[seg]])
     ix = np.floor((xy[:, 0] - geometry.origin_x_m) / res).astype(np.int64)
     iy = np.floor((xy[:, 1] - geometry.origin_y_m) / res).astype(np.int64)
     if bool(((ix < 0) | (ix >= geometry.width) | (iy < 0) | (iy >= geometry.height)).any()):
         return None
-    # Distinct (ix, iy) in their lexicographic order, as one sorted key per cell.
-    key = np.unique(ix * geometry.height + iy)
-    found: npt.NDArray[np.int64] = np.stack([key // geometry.height, key % geometry.height], axis=1)
-    return found
+    cells = np.stack([ix, iy], axis=1)
+    # Rows: pts[0], pts[1], then the samples of segment 0 (n[0] of them), then the rest.
+    first = np.concatenate([cells[:1], cells[2 : 2 + n[0]]])
+    rest = np.concatenate([cells[1:2], cells[2 + n[0] :]])
+    return first, rest

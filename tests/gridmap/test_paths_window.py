@@ -79,8 +79,8 @@ def _cases(
         st.sampled_from([k * res, k * res * (1 + 1e-12), k * res * (1 - 1e-12), k * res / 3])
     )
     n = draw(st.integers(1, 5))
-    # Points inside the grid, or (sometimes) up to two cells beyond its edges.
-    margin = draw(st.sampled_from([0, 0, 0, 2])) * res
+    # Points inside the grid, or (sometimes) up to 2 or 40 cells beyond its edges.
+    margin = draw(st.sampled_from([0, 0, 0, 2, 40])) * res
     span_x, span_y = width * res + 2 * margin, height * res + 2 * margin
     pts = [
         (
