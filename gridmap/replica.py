@@ -112,6 +112,7 @@ class MapReplica:
         self.max_held_cells = max_held_cells
         self._flat: npt.NDArray[np.int8] = np.full(geometry.size, UNKNOWN, dtype=np.int8)
         self._tracks: dict[str, _Track] = {}
+        self._known = False
 
     @property
     def cells(self) -> npt.NDArray[np.int8]:
@@ -119,6 +120,11 @@ class MapReplica:
         view = self._flat.reshape(self.geometry.height, self.geometry.width).view()
         view.flags.writeable = False
         return view
+
+    @property
+    def any_known(self) -> bool:
+        """Whether any cell is known (not UNKNOWN), without reading the grid."""
+        return self._known
 
     def offer(self, delta: MapDelta) -> Offer:
         """Take one delta or snapshot; say what became of it (see :data:`Offer`).
@@ -189,6 +195,8 @@ class MapReplica:
         idx = delta.indices
         if idx.size:
             self._flat[idx] = np.maximum(self._flat[idx], delta.values)
+            # Values are UNKNOWN or above, and a join keeps the larger: a known value stays.
+            self._known = self._known or bool((delta.values != UNKNOWN).any())
 
     def fused_through(self, sender: str, epoch: int | None = None) -> int:
         """Highest seq of ``sender`` such that all up to it is joined (-1: none).

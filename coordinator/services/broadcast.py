@@ -15,7 +15,7 @@ import numpy.typing as npt
 from gridmap.layered import LayeredReplica
 from gridmap.replica import MapWriter
 from protocol import codec, keys
-from protocol.grid import FREE, UNKNOWN, GridGeometry
+from protocol.grid import FREE, GridGeometry
 from protocol.port import BusPort, PendingQuery
 
 __all__ = ["MapBroadcast"]
@@ -65,10 +65,10 @@ class MapBroadcast:
         """
         delta = self.floor.delta(self.fusion.cells)
         self.bus.put(self.map_key, codec.encode(delta), "map")
-        elevated = self.fusion.layer("elevated").cells
-        if self.elevated.seq >= 0 or bool((elevated != UNKNOWN).any()):
+        elevated = self.fusion.layer("elevated")
+        if self.elevated.seq >= 0 or elevated.any_known:
             # Only fleets with MAVs have an elevated layer to share; UGV-only runs send none.
-            up = self.elevated.delta(elevated)
+            up = self.elevated.delta(elevated.cells)
             self.bus.put(self.elevated_key, codec.encode(up), "map")
         if log_free:
             # A cell only rises in UNKNOWN < FREE < OCCUPIED: FREE in a delta was UNKNOWN.
