@@ -378,7 +378,7 @@ class ExplorationCoordinator:
             self.orders.sent = {}
             reports = self.orders.reports
             missing = [a for a in waiting if a not in reports and self._alive(a)]
-            if missing:
+            if missing and not (self.stand_in is not None and self.stand_in.handed_back()):
                 log.warning(
                     "iteration %d: no report in time from %s",
                     self._iteration,
