@@ -64,6 +64,8 @@ class StandInHost:
         after_s: how long the centre must be out of reach before a stand-in starts.
         command: the stand-in coordinator's command line.
         clock: the agent's clock.
+        out_dir: where each stand-in writes its outputs (``stand-in-N`` folders: its
+            ``--out`` and ``--result``); None: not written.
     """
 
     def __init__(
@@ -74,6 +76,7 @@ class StandInHost:
         after_s: float,
         command: Sequence[str],
         clock: Clock,
+        out_dir: Path | None = None,
     ) -> None:
         if not (math.isfinite(after_s) and after_s > 0):
             raise ValueError(f"the stand-in delay must be > 0 s, got {after_s}")
@@ -82,6 +85,7 @@ class StandInHost:
         self.after_s = after_s
         self.command = list(command)
         self.clock = clock
+        self.out_dir = out_dir
         #: The standby tokens this agent reaches.
         self.standby = Presence()
         #: How many stand-ins this host started.
@@ -116,12 +120,16 @@ class StandInHost:
 
     def stand_in_command(self) -> list[str]:
         """The stand-in's command line: ``command`` and how the centre plans, if known."""
+        command = list(self.command)
+        if self.out_dir is not None:
+            out = self.out_dir / f"stand-in-{self.started + 1}"
+            command += ["--out", str(out), "--result", str(out / "result.npz")]
         settings = self.settings
         if settings is None:
-            return list(self.command)
+            return command
         path = Path(self._files.name) / "centre.toml"
         path.write_text(settings.config_toml, encoding="utf-8")
-        return [*self.command, "--allocator", settings.allocator, "--config", str(path)]
+        return [*command, "--allocator", settings.allocator, "--config", str(path)]
 
     @property
     def running(self) -> bool:

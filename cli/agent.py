@@ -9,6 +9,7 @@ import math
 import sys
 import time
 from collections.abc import Sequence
+from pathlib import Path
 from typing import NoReturn
 
 from agents.base import AgentConfig, AgentStats
@@ -16,6 +17,7 @@ from agents.stand_in import StandInHost
 from cli.common import (
     USER_ERRORS,
     HelpFormatter,
+    check_out_dir,
     configure_logging,
     exit_process,
     fail,
@@ -159,6 +161,15 @@ def build_parser() -> argparse.ArgumentParser:
         "UGV has the lowest id its team reaches, host a stand-in coordinator for the team "
         "until the centre is back (0: never; docs/teams.md)",
     )
+    parser.add_argument(
+        "--stand-in-out",
+        type=Path,
+        default=None,
+        metavar="DIR",
+        help="a UGV hosting stand-ins: each writes its summary.json, map.png and run result "
+        "under DIR/stand-in-N (N counts this agent's stand-ins), so what the team mapped "
+        "without the centre is kept even if the centre never comes back (None: not written)",
+    )
     add_config_file(parser, "AgentConfig")
     add_list_worlds(parser)
     add_version(parser)
@@ -207,6 +218,8 @@ def main(argv: Sequence[str] | None = None) -> int:
             return fail(PROG, f"--seed must be >= 0, got {args.seed}")
         if not (math.isfinite(args.stand_in_after) and args.stand_in_after >= 0):
             return fail(PROG, f"--stand-in-after must be >= 0 s, got {args.stand_in_after}")
+        if args.stand_in_out is not None:
+            check_out_dir(args.stand_in_out, "--stand-in-out")
         world = build_world(
             args.world,
             furnish_n=args.furnish,
@@ -289,6 +302,7 @@ def _stand_in_host(args: argparse.Namespace, config: AgentConfig) -> StandInHost
         fleet=config.fleet,
         after_s=args.stand_in_after,
         command=command,
+        out_dir=args.stand_in_out,
         clock=time.monotonic,
     )
 

@@ -169,18 +169,18 @@ def is_world_file(path: str) -> bool:
     return isinstance(data, dict) and "elevated" in data and "image" not in data
 
 
-def check_out_dir(path: Path) -> None:
+def check_out_dir(path: Path, flag: str = "--out") -> None:
     """Fail now, not after a long run, if results cannot be written under ``path``.
 
     Raises:
         CliError: ``path`` is an existing file, or the folder cannot be created or written.
     """
     if path.exists() and not path.is_dir():
-        raise CliError(f"--out {path} is a file, not a folder")
+        raise CliError(f"{flag} {path} is a file, not a folder")
     try:
         path.mkdir(parents=True, exist_ok=True)
         probe = path / ".tandem-write-check"
         probe.write_bytes(b"")
         probe.unlink()
     except OSError as exc:
-        raise CliError(f"cannot write results under --out {path}: {exc.strerror}") from exc
+        raise CliError(f"cannot write results under {flag} {path}: {exc.strerror}") from exc

@@ -133,6 +133,20 @@ def test_the_stand_in_gets_the_centres_allocator_and_config() -> None:
     assert not Path(command[-1]).exists()  # the file goes with the host
 
 
+def test_each_stand_in_writes_its_outputs_in_its_own_folder(tmp_path: Path) -> None:
+    """With an output folder, the next stand-in's command writes under stand-in-N."""
+    host = StandInHost(
+        "ugv3", fleet="f", after_s=5.0, command=UNTIL_EOF, clock=_Clock(), out_dir=tmp_path
+    )
+    out = tmp_path / "stand-in-1"
+    assert host.stand_in_command()[len(UNTIL_EOF) :] == [
+        "--out", str(out), "--result", str(out / "result.npz"),
+    ]  # fmt: skip
+    host.started = 1
+    assert str(tmp_path / "stand-in-2") in host.stand_in_command()
+    host.close()
+
+
 def test_a_malformed_settings_answer_is_rejected() -> None:
     """Bad TOML in the answer raises a ProtocolError (the loop counts it) and keeps none."""
     host = _host(_Clock())

@@ -387,3 +387,14 @@ def test_a_world_that_is_a_folder_names_the_mistake(
     """--world FOLDER says it is a folder (not 'unknown world') and exits 2."""
     assert sim_main(["explore", "--world", str(tmp_path), "--out", str(tmp_path / "o")]) == 2
     assert "is a folder: give the map YAML inside it" in capsys.readouterr().err
+
+
+def test_agent_stand_in_out_on_a_file_is_a_user_error(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    """tandem-agent --stand-in-out naming a file fails at once, naming that flag."""
+    taken = tmp_path / "taken"
+    taken.write_text("")
+    argv = ["--id", "ugv1", "--world", "corridor", "--start", "1,1", "--stand-in-out", str(taken)]
+    assert agent_cli.main(argv) == 2
+    assert f"tandem-agent: error: --stand-in-out {taken} is a file" in capsys.readouterr().err

@@ -65,9 +65,10 @@ def test_a_stand_in_keeps_the_team_exploring_and_hands_back(tmp_path: Path) -> N
         procs.append(subprocess.Popen(coordinator, stderr=subprocess.PIPE, text=True, env=env))
         for agent, start in zip(scenario.agent_ids, scenario.starts, strict=True):
             argv = _as_client(agent_argv(scenario, agent, start, endpoint), endpoint)
+            kept = ["--stand-in-out", str(tmp_path / agent)]
             procs.append(
                 subprocess.Popen(
-                    [*argv, "--stand-in-after", "2", "--lease-s", "1"],
+                    [*argv, "--stand-in-after", "2", "--lease-s", "1", *kept],
                     stderr=subprocess.PIPE,
                     text=True,
                     env=env,
@@ -98,6 +99,9 @@ def test_a_stand_in_keeps_the_team_exploring_and_hands_back(tmp_path: Path) -> N
     # The stand-in planned as the centre does (its --allocator), not with the defaults.
     assert "a stand-in would plan as the centre does: allocator nearest" in logs["ugv1"].text()
     assert "the nearest allocator" in logs["ugv1"].text()
+    # What the stand-in planned is kept on its host: its own summary and map.
+    stand_in = json.loads((tmp_path / "ugv1" / "stand-in-1" / "summary.json").read_text())
+    assert stand_in["iterations"] >= 1 and (tmp_path / "ugv1" / "stand-in-1" / "map.png").is_file()
     summary = json.loads((out / "summary.json").read_text())
     assert summary["completed"]
     assert summary["coverage"]["floor"] >= 0.95  # in one process: 0.966
