@@ -155,3 +155,29 @@ def test_put_on_a_closed_session_is_a_bus_error(endpoint: str) -> None:
     bus.close()
     with pytest.raises(BusError, match="cannot publish"):
         pub.put(b"x")
+
+
+def test_large_deltas_and_control_arrive_whole_and_in_order(endpoint: str) -> None:
+    """Map deltas larger than a Zenoh batch, interleaved with control messages, arrive intact
+    and in order on each key."""
+    router_cfg, client_cfg = _pair(endpoint)
+    with Bus(router_cfg) as router, Bus(client_cfg) as client:
+        inbox = Inbox()
+        router.subscribe("tandem/f/agent/u1/*", inbox, "agent")
+        deltas = client.publisher("tandem/f/agent/u1/map", "map")
+        reports = client.publisher("tandem/f/agent/u1/report", "control")
+        assert client.wait_matched([deltas, reports], 10)
+        sent = {"map": [], "report": []}
+        for i in range(8):
+            big = bytes([i]) * (150_000 + i)  # fragmented: more than one 64 KiB batch
+            small = bytes([i]) * 40
+            deltas.put(big)
+            reports.put(small)
+            sent["map"].append(big)
+            sent["report"].append(small)
+        got: dict[str, list[bytes]] = {"map": [], "report": []}
+        for _ in range(16):
+            envelope = inbox.get(10)
+            assert envelope is not None
+            got[envelope.key.rsplit("/", 1)[1]].append(envelope.payload)
+        assert got == sent

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from collections.abc import Callable
 from typing import Any
@@ -9,7 +10,7 @@ from typing import Any
 import msgpack
 import numpy as np
 import pytest
-from hypothesis import given
+from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from protocol import codec
@@ -183,6 +184,24 @@ def test_encoded_cells_are_packed_bytes() -> None:
         values=np.zeros(idx.size, dtype=np.int8),
     )
     assert len(codec.encode(delta)) < 5_100_000
+
+
+@settings(max_examples=50, deadline=None)
+@given(cells=st.sets(st.integers(0, GEO.size - 1), max_size=60), strided=st.booleans())
+def test_map_delta_wire_bytes_are_the_arrays_bytes(cells: set[int], strided: bool) -> None:
+    """A delta encodes to the msgpack of its fields with each array as its bytes (any layout)."""
+    base = np.array(sorted(cells), dtype=np.uint32)
+    idx = np.repeat(base, 2)[::2] if strided else base  # a strided view of the same cells
+    values = np.zeros(idx.size, dtype=np.int8)
+    delta = MapDelta(agent_id="u1", epoch=2, seq=5, layer="floor", geometry=GEO,
+                     indices=idx, values=values, stamp_s=1.5)  # fmt: skip
+    body = {
+        "agent_id": "u1", "epoch": 2, "seq": 5, "layer": "floor",
+        "geometry": dataclasses.asdict(GEO),
+        "indices": idx.astype("<u4").tobytes(), "values": values.tobytes(),
+        "stamp_s": 1.5, "snapshot": False,
+    }  # fmt: skip
+    assert codec.encode(delta) == msgpack.packb([codec.SCHEMA_VERSION, "MapDelta", body])
 
 
 @pytest.mark.parametrize(
