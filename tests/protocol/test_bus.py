@@ -167,7 +167,7 @@ def test_large_deltas_and_control_arrive_whole_and_in_order(endpoint: str) -> No
         deltas = client.publisher("tandem/f/agent/u1/map", "map")
         reports = client.publisher("tandem/f/agent/u1/report", "control")
         assert client.wait_matched([deltas, reports], 10)
-        sent = {"map": [], "report": []}
+        sent: dict[str, list[bytes]] = {"map": [], "report": []}
         for i in range(8):
             big = bytes([i]) * (150_000 + i)  # fragmented: more than one 64 KiB batch
             small = bytes([i]) * 40
