@@ -46,6 +46,7 @@ Chunk = tuple[npt.NDArray[np.int32], npt.NDArray[np.int32], npt.NDArray[np.float
 #: Blocks per chunk (along a block row).
 _CHUNK = 32
 IntArray = npt.NDArray[np.int64]
+FloatArray = npt.NDArray[np.float64]
 
 
 class CoarseGraph:
@@ -111,6 +112,16 @@ class CoarseGraph:
         data = np.concatenate([d for _, _, d in self._chunks] + list(weights))
         size = self.nodes + len(targets)
         return csr_array((data, indices, indptr), shape=(size, size))
+
+    def adjacency(self) -> tuple[npt.NDArray[np.int32], npt.NDArray[np.int32], FloatArray]:
+        """Out-degree of every id, then the targets and weights of all edges in id order
+        (the rows of :attr:`graph`)."""
+        chunks = self._chunks
+        return (
+            np.concatenate([c for c, _, _ in chunks]),
+            np.concatenate([i for _, i, _ in chunks]),
+            np.concatenate([d for _, _, d in chunks]),
+        )
 
     def node_of(self, ix: npt.ArrayLike, iy: npt.ArrayLike) -> IntArray:
         """Node of each fine cell ``(ix, iy)``; -1 where the cell is not passable."""

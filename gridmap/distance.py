@@ -16,6 +16,7 @@ from collections.abc import Sequence
 
 import numpy as np
 import numpy.typing as npt
+from scipy.sparse import csr_array
 from scipy.sparse.csgraph import dijkstra
 
 from gridmap.coarse import CoarseGraph
@@ -28,12 +29,8 @@ _NO_PREDECESSOR = -9999  # scipy.sparse.csgraph's marker for "no predecessor"
 
 
 class DistanceFields:
-    """Shortest coarse-graph distances (metres) from several start cells.
-
-    Attributes:
-        distances: ``(starts, nodes + starts)`` distances; a row of ``inf`` for a start
-            that is None or not passable.
-    """
+    """Shortest coarse-graph distances (metres) from several start cells (see
+    :attr:`distances`)."""
 
     def __init__(self, coarse: CoarseGraph, starts: Sequence[tuple[int, int] | None]) -> None:
         """Run Dijkstra from every start cell ``(ix, iy)`` (None: no start, all ``inf``).
@@ -43,7 +40,6 @@ class DistanceFields:
         """
         self.coarse = coarse
         self.starts = list(starts)
-        n = coarse.nodes
         self._candidates: list[npt.NDArray[np.int64]] = []
         rows: list[npt.NDArray[np.int64]] = []
         weights: list[npt.NDArray[np.float64]] = []
@@ -57,21 +53,86 @@ class DistanceFields:
             self._candidates.append(candidates)
             rows.append(candidates)
             weights.append(self._segment_m(candidates, start))
-        self.distances: npt.NDArray[np.float64]
-        self.predecessors: npt.NDArray[np.int32]
-        self._graph = coarse.with_rows(rows, weights)
+        self._compact(rows, weights)
         if not self.starts:
-            self.distances = np.zeros((0, n))
-            self.predecessors = np.zeros((0, n), dtype=np.int32)
+            self._dist = np.full((0, self._size + 1), np.inf)
+            self._pred = np.zeros((0, self._size), dtype=np.int32)
             return
+        m = self._used.size
         distances, predecessors = dijkstra(
-            self._graph,
+            self._compact_graph,
             directed=True,
-            indices=np.arange(n, n + len(self.starts)),
+            indices=np.arange(m, m + len(self.starts)),
             return_predecessors=True,
         )
-        self.distances = np.asarray(distances, dtype=np.float64).reshape(len(self.starts), -1)
-        self.predecessors = np.asarray(predecessors, dtype=np.int32).reshape(len(self.starts), -1)
+        #: Distances by compact index, with a last column of inf for the ids left out.
+        self._dist = np.full((len(self.starts), self._size + 1), np.inf)
+        self._dist[:, :-1] = distances
+        self._pred = np.asarray(predecessors, dtype=np.int32).reshape(len(self.starts), -1)
+
+    def _compact(
+        self, rows: Sequence[npt.NDArray[np.int64]], weights: Sequence[npt.NDArray[np.float64]]
+    ) -> None:
+        """The graph with the starts' virtual rows, on the ids that have an edge or a node.
+
+        scipy's Dijkstra sets up every id of its graph for every start; most ids of the
+        block graph are spare or unexplored. Left out, they change nothing else: the same
+        rows in the same order make the same heap operations, so the same distances and
+        predecessors (tests/gridmap/test_distance_compact.py compares with the full graph).
+        """
+        coarse = self.coarse
+        n = coarse.nodes
+        counts, indices, data = coarse.adjacency()
+        #: Full-id adjacency with the virtual rows (the neighbours of goal nodes).
+        self._indptr = np.zeros(n + len(rows) + 1, dtype=np.int64)
+        np.cumsum(counts, out=self._indptr[1 : n + 1])
+        self._indptr[n + 1 :] = self._indptr[n] + np.cumsum([r.size for r in rows])
+        self._indices = np.concatenate([indices, *(r.astype(np.int32) for r in rows)])
+        keep = coarse.node_block >= 0
+        keep |= counts > 0
+        keep[indices] = True
+        used = np.flatnonzero(keep)
+        m, size = used.size, used.size + len(rows)
+        self._used = used
+        self._size = size
+        #: Compact index of every full id (virtual sources last), ``size`` for the others.
+        self._lookup = np.full(n + len(rows), size, dtype=np.int64)
+        self._lookup[used] = np.arange(m)
+        self._lookup[n:] = np.arange(m, size)
+        indptr = np.zeros(size + 1, dtype=np.int32)
+        np.cumsum(counts[used], out=indptr[1 : m + 1])
+        indptr[m + 1 :] = indptr[m] + np.cumsum([r.size for r in rows], dtype=np.int64)
+        self._compact_graph = csr_array(
+            (
+                np.concatenate([data, *weights]),
+                self._lookup[self._indices].astype(np.int32),
+                indptr,
+            ),
+            shape=(size, size),
+        )
+
+    @property
+    def distances(self) -> npt.NDArray[np.float64]:
+        """``(starts, nodes + starts)`` distances; a row of ``inf`` for a start that is None
+        or not passable."""
+        result = np.full((len(self.starts), self.coarse.nodes + len(self.starts)), np.inf)
+        result[:, self._ids()] = self._dist[:, :-1]
+        return result
+
+    @property
+    def predecessors(self) -> npt.NDArray[np.int32]:
+        """``(starts, nodes + starts)`` predecessor ids (-9999: none)."""
+        ids = self._ids()
+        result = np.full(
+            (len(self.starts), self.coarse.nodes + len(self.starts)), _NO_PREDECESSOR, np.int32
+        )
+        result[:, ids] = np.where(self._pred >= 0, ids[np.maximum(self._pred, 0)], self._pred)
+        return result
+
+    def _ids(self) -> npt.NDArray[np.int64]:
+        """Full id of every compact index."""
+        n = self.coarse.nodes
+        return np.concatenate([self._used, np.arange(n, n + len(self.starts))])
 
     def costs(self, goals: Sequence[tuple[int, int]]) -> npt.NDArray[np.float64]:
         """``(starts, goals)`` path costs in metres; ``inf`` where a goal is not reachable."""
@@ -86,21 +147,21 @@ class DistanceFields:
         """Coarse nodes from start number ``start`` to each goal (None: unreachable), the
         goals' costs measured for that start alone."""
         costs, best = self._best(goals, rows=(start,))
-        n = self.coarse.nodes
-        predecessors = self.predecessors[start]
+        m, used = self._used.size, self._used
+        predecessors = self._pred[start]
         result: list[list[int] | None] = []
         for i, goal in enumerate(goals):
             if not np.isfinite(costs[start, i]):
                 result.append(None)
                 continue
-            node = int(best[start, i])
+            node = int(self._lookup[best[start, i]])
             chain: list[int] = []
-            while node < n:  # the virtual source of this start has id n + start
+            while node < m:  # the virtual sources come after the graph's nodes
                 chain.append(node)
                 node = int(predecessors[node])
                 if node == _NO_PREDECESSOR:  # pragma: no cover - finite distance: a chain
                     raise PlanningError(f"broken predecessor chain to {goal}")
-            result.append(chain[::-1])
+            result.append(used[chain[::-1]].tolist())
         return result
 
     # -- helpers --------------------------------------------------------------------------
@@ -131,7 +192,7 @@ class DistanceFields:
         )
         leg[~present] = np.inf
         for row in range(len(self.starts)) if rows is None else rows:
-            total = self.distances[row][safe] + leg
+            total = self._dist[row][self._lookup[safe]] + leg
             pick = np.argmin(total, axis=1)
             costs[row] = total[np.arange(count), pick]
             best[row] = np.where(np.isfinite(costs[row]), safe[np.arange(count), pick], -1)
@@ -146,7 +207,7 @@ class DistanceFields:
 
     def _candidates_of(self, node: npt.NDArray[np.int64]) -> npt.NDArray[np.int64]:
         """Per goal node: itself, then its neighbours, padded with -1 (a row of -1 for -1)."""
-        indptr, indices = self._graph.indptr, self._graph.indices
+        indptr, indices = self._indptr, self._indices
         ok = node >= 0
         safe = np.where(ok, node, 0)
         degree = np.where(ok, indptr[safe + 1] - indptr[safe], 0)
