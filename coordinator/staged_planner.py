@@ -42,16 +42,22 @@ def frontier_goals(
     geometry: GridGeometry,
     blacklist_xy: Sequence[tuple[float, float]],
     radius_m: float,
+    *,
+    cache: dict[tuple[int, tuple[int, int]], Goal] | None = None,
 ) -> list[Goal]:
-    """The frontiers' goals, less those within ``radius_m`` of a blacklisted point."""
-    candidates = [
-        (frontier.id, cell, geometry.cell_to_world(*cell))
-        for frontier in frontiers
-        for cell in frontier.goals
-    ]
-    banned: npt.NDArray[np.bool_] = np.zeros(len(candidates), dtype=bool)
-    if candidates and blacklist_xy:
-        xy = np.array([c[2] for c in candidates])
+    """The frontiers' goals, less those within ``radius_m`` of a blacklisted point.
+
+    ``cache`` (frontier id and cell to goal) lends goals made by an earlier call and is
+    left holding this call's goals: most frontiers are the same from one map to the next.
+    """
+    cells = [(frontier.id, cell) for frontier in frontiers for cell in frontier.goals]
+    at = np.array([cell for _, cell in cells], dtype=np.int64).reshape(-1, 2)
+    # cell_to_world's arithmetic, in float64 for every goal at once.
+    xy = np.empty((len(cells), 2))
+    xy[:, 0] = geometry.origin_x_m + (at[:, 0] + 0.5) * geometry.resolution_m
+    xy[:, 1] = geometry.origin_y_m + (at[:, 1] + 0.5) * geometry.resolution_m
+    banned: npt.NDArray[np.bool_] = np.zeros(len(cells), dtype=bool)
+    if cells and blacklist_xy:
         black = np.asarray(blacklist_xy, dtype=np.float64)
         # Only pairs the tree finds near (a margin over the radius) are measured, each as
         # the whole goals x blacklist matrix would measure it: the blacklist grows by a
@@ -64,12 +70,23 @@ def frontier_goals(
         banned[goal[gap <= radius_m]] = True
         # Decide pairs at the boundary with math.dist itself, as the rule is written.
         for i in np.unique(goal[np.abs(gap - radius_m) <= 1e-9]):
-            banned[i] = any(math.dist(candidates[i][2], b) <= radius_m for b in blacklist_xy)
-    return [
-        Goal(frontier_id=fid, cell=cell, xy_m=xy_m)
-        for (fid, cell, xy_m), ban in zip(candidates, banned.tolist(), strict=True)
-        if not ban
-    ]
+            here = (float(xy[i, 0]), float(xy[i, 1]))
+            banned[i] = any(math.dist(here, b) <= radius_m for b in blacklist_xy)
+    lent = cache if cache is not None else {}
+    made: dict[tuple[int, tuple[int, int]], Goal] = {}
+    goals: list[Goal] = []
+    for key, (x_m, y_m), ban in zip(cells, xy.tolist(), banned.tolist(), strict=True):
+        if ban:
+            continue
+        found = lent.get(key)
+        if found is None:
+            found = Goal(frontier_id=key[0], cell=key[1], xy_m=(x_m, y_m))
+        made[key] = found
+        goals.append(found)
+    if cache is not None:
+        cache.clear()
+        cache.update(made)
+    return goals
 
 
 def _timings(*marks: float) -> dict[str, float]:
@@ -87,6 +104,7 @@ class StagedPlanner(ABC, Generic[Grids]):
     def __init__(self, geometry: GridGeometry, config: ExplorationConfig) -> None:
         self.geometry = geometry
         self.config = config
+        self._goals: dict[tuple[int, tuple[int, int]], Goal] = {}
 
     @property
     @abstractmethod
@@ -128,7 +146,11 @@ class StagedPlanner(ABC, Generic[Grids]):
         frontiers = self._find_frontiers(cells, grids)
         t2 = time.perf_counter()
         goals = frontier_goals(
-            frontiers, self.geometry, blacklist_xy, self.config.blacklist_radius_m
+            frontiers,
+            self.geometry,
+            blacklist_xy,
+            self.config.blacklist_radius_m,
+            cache=self._goals,
         )
         goals.extend(extra_goals)
         costs, route = self._cost(robots, goals, grids)
