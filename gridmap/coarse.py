@@ -116,12 +116,14 @@ class CoarseGraph:
     def adjacency(self) -> tuple[npt.NDArray[np.int32], npt.NDArray[np.int32], FloatArray]:
         """Out-degree of every id, then the targets and weights of all edges in id order
         (the rows of :attr:`graph`)."""
-        chunks = self._chunks
-        return (
-            np.concatenate([c for c, _, _ in chunks]),
-            np.concatenate([i for _, i, _ in chunks]),
-            np.concatenate([d for _, _, d in chunks]),
-        )
+        if self._adjacency is None:  # kept until the next update changes the graph
+            chunks = self._chunks
+            self._adjacency = (
+                np.concatenate([c for c, _, _ in chunks]),
+                np.concatenate([i for _, i, _ in chunks]),
+                np.concatenate([d for _, _, d in chunks]),
+            )
+        return self._adjacency
 
     def node_of(self, ix: npt.ArrayLike, iy: npt.ArrayLike) -> IntArray:
         """Node of each fine cell ``(ix, iy)``; -1 where the cell is not passable."""
@@ -176,6 +178,7 @@ class CoarseGraph:
             dirty[by0:by1, bx0 // _CHUNK : -(-bx1 // _CHUNK)] = True
         if not dirty.any():
             return
+        self._adjacency = None
         renumbered = dirty_rects(dirty)
         if not all(self._number(rect) for rect in renumbered):
             dirty[:] = True  # the id layout grew: renumber everything
@@ -208,6 +211,8 @@ class CoarseGraph:
         self.extra_id[:] = -1
         empty = (np.zeros(self.chunk_size, dtype=np.int32), np.zeros(0, np.int32), np.zeros(0))
         self._chunks: list[Chunk] = [empty] * (self.by_count * self.tiles)
+        self._adjacency: tuple[npt.NDArray[np.int32], npt.NDArray[np.int32], FloatArray] | None
+        self._adjacency = None
 
     def _first_ids(self, by: IntArray, bx: IntArray) -> IntArray:
         chunk = by * self.tiles + bx // _CHUNK

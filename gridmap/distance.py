@@ -56,7 +56,7 @@ class DistanceFields:
         self._compact(rows, weights)
         if not self.starts:
             self._dist = np.full((0, self._size + 1), np.inf)
-            self._pred = np.zeros((0, self._size), dtype=np.int32)
+            self._pred = np.zeros((0, self._size + 1), dtype=np.int32)
             return
         m = self._used.size
         distances, predecessors = dijkstra(
@@ -65,9 +65,8 @@ class DistanceFields:
             indices=np.arange(m, m + len(self.starts)),
             return_predecessors=True,
         )
-        #: Distances by compact index, with a last column of inf for the ids left out.
-        self._dist = np.full((len(self.starts), self._size + 1), np.inf)
-        self._dist[:, :-1] = distances
+        #: Distances by compact index (the last column: the ids left out).
+        self._dist = np.asarray(distances, dtype=np.float64).reshape(len(self.starts), -1)
         self._pred = np.asarray(predecessors, dtype=np.int32).reshape(len(self.starts), -1)
 
     def _compact(
@@ -83,33 +82,34 @@ class DistanceFields:
         coarse = self.coarse
         n = coarse.nodes
         counts, indices, data = coarse.adjacency()
+        extra = np.array([r.size for r in rows], dtype=np.int64)
         #: Full-id adjacency with the virtual rows (the neighbours of goal nodes).
         self._indptr = np.zeros(n + len(rows) + 1, dtype=np.int64)
         np.cumsum(counts, out=self._indptr[1 : n + 1])
-        self._indptr[n + 1 :] = self._indptr[n] + np.cumsum([r.size for r in rows])
+        self._indptr[n + 1 :] = self._indptr[n] + np.cumsum(extra)
         self._indices = np.concatenate([indices, *(r.astype(np.int32) for r in rows)])
-        keep = coarse.node_block >= 0
-        keep |= counts > 0
-        keep[indices] = True
-        used = np.flatnonzero(keep)
+        used = self._kept_ids()
         m, size = used.size, used.size + len(rows)
         self._used = used
         self._size = size
-        #: Compact index of every full id (virtual sources last), ``size`` for the others.
-        self._lookup = np.full(n + len(rows), size, dtype=np.int64)
-        self._lookup[used] = np.arange(m)
-        self._lookup[n:] = np.arange(m, size)
-        indptr = np.zeros(size + 1, dtype=np.int32)
+        #: Compact index of every full id (virtual sources after the nodes); the others go
+        #: to ``size``, a node without edges (its distance stays inf).
+        self._lookup = np.full(n + len(rows), size, dtype=np.int32)
+        self._lookup[used] = np.arange(m, dtype=np.int32)
+        self._lookup[n:] = np.arange(m, size, dtype=np.int32)
+        indptr = np.zeros(size + 2, dtype=np.int32)
         np.cumsum(counts[used], out=indptr[1 : m + 1])
-        indptr[m + 1 :] = indptr[m] + np.cumsum([r.size for r in rows], dtype=np.int64)
+        indptr[m + 1 : size + 1] = indptr[m] + np.cumsum(extra)
+        indptr[size + 1] = indptr[size]
         self._compact_graph = csr_array(
-            (
-                np.concatenate([data, *weights]),
-                self._lookup[self._indices].astype(np.int32),
-                indptr,
-            ),
-            shape=(size, size),
+            (np.concatenate([data, *weights]), self._lookup[self._indices], indptr),
+            shape=(size + 1, size + 1),
         )
+
+    def _kept_ids(self) -> npt.NDArray[np.int64]:
+        """The ids Dijkstra sees, increasing (the order breaks its ties): the nodes. Every
+        edge joins two nodes (parts of blocks), so the other ids have no edge."""
+        return np.flatnonzero(self.coarse.node_block >= 0)
 
     @property
     def distances(self) -> npt.NDArray[np.float64]:
@@ -126,7 +126,8 @@ class DistanceFields:
         result = np.full(
             (len(self.starts), self.coarse.nodes + len(self.starts)), _NO_PREDECESSOR, np.int32
         )
-        result[:, ids] = np.where(self._pred >= 0, ids[np.maximum(self._pred, 0)], self._pred)
+        pred = self._pred[:, :-1]
+        result[:, ids] = np.where(pred >= 0, ids[np.maximum(pred, 0)], pred)
         return result
 
     def _ids(self) -> npt.NDArray[np.int64]:
