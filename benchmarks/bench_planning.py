@@ -10,8 +10,15 @@
   graph (the one used), scikit-image's ``graph.MCP_Geometric`` and scikit-fmm on the block
   grid (when installed), against the exact fine-grid Dijkstra.
 
-Run: ``python benchmarks/bench_planning.py [--cells N]``. Prints milliseconds (median of
-interleaved repeats; the machine may be shared) and the speed-up over each baseline.
+With ``--replay N``: the coordinator's whole planning step on the fused maps and robots of
+the first N iterations of a recorded 3-UGV warehouse exploration (``planning_replay``;
+``--recording FILE`` keeps the recording between runs), today's planner against the
+baseline of ``planning_replay.baseline_planner``, interleaved: CPU time per plan (median)
+and whether every plan is identical (frontiers, goals, costs, routes).
+
+Run: ``python benchmarks/bench_planning.py [--cells N] [--replay N]``. Prints milliseconds
+(median of interleaved repeats; the machine may be shared) and the speed-up over each
+baseline.
 """
 
 from __future__ import annotations
@@ -240,17 +247,70 @@ def bench_coarse(truth: OccupancyMap, repeat: int) -> None:
             report(f"distance field: {name} (blocks) vs exact fine", t[name], t["exact"])
 
 
+def bench_replay(args: argparse.Namespace) -> None:
+    """The planning step replayed on a recorded warehouse run: today's vs the baseline."""
+    import tempfile
+
+    from bench_scale import warehouse
+    from planning_replay import baseline_planner, load, record, replay, save
+
+    from coordinator.coarse_iteration import CoarseIterationPlanner
+    from gridmap.map_server import save_map
+    from sims.scenario import ExploreScenario
+
+    path = Path(args.recording) if args.recording else None
+    if path is not None and path.exists():
+        recording = load(path)
+    else:
+        with tempfile.TemporaryDirectory(prefix="tandem-bench-") as tmp:
+            yaml_path, _ = save_map(warehouse(args.cells), Path(tmp) / "warehouse")
+            recording = record(ExploreScenario(
+                world=str(yaml_path), ugvs=args.ugv, seed=0, max_iterations=args.replay
+            ))  # fmt: skip
+        if path is not None:
+            save(recording, path)
+    calls = min(args.replay, len(recording.calls))
+    planners = {"today": CoarseIterationPlanner, "baseline": baseline_planner}
+    times: dict[str, list[list[float]]] = {name: [] for name in planners}
+    prints = {}
+    for _ in range(args.repeat):
+        for name, make in planners.items():
+            run: list[float] = []
+            prints[name] = replay(
+                recording, make, calls=calls, on_plan=lambda _i, _p, cpu: run.append(cpu)
+            )
+            times[name].append(run)
+    # Per plan, the median over the repeats; then the median plan and the sum.
+    per_plan = {name: np.median(np.array(t), axis=0) for name, t in times.items()}
+    print(f"planning replay: {calls} plans of a {args.ugv}-UGV warehouse run "
+          f"({recording.geometry.size} cells), {args.repeat} interleaved repeats, CPU time")  # fmt: skip
+    new, old = per_plan["today"], per_plan["baseline"]
+    report("plan, median (today vs baseline)", 1e3 * float(np.median(new)),
+           1e3 * float(np.median(old)))  # fmt: skip
+    report("plans, total (today vs baseline)", 1e3 * float(new.sum()), 1e3 * float(old.sum()))
+    print(f"new/old CPU ratio: median plan {np.median(new) / np.median(old):.3f}, "
+          f"total {new.sum() / old.sum():.3f}; identical plans: "
+          f"{prints['today'] == prints['baseline']}")  # fmt: skip
+
+
 def main() -> None:
     """Run every benchmark on the built-in depot world (0.05 m cells), then a warehouse."""
     parser = argparse.ArgumentParser(description=__doc__)
     parser.add_argument("--cells", type=int, default=1_700_000, help="warehouse cells")
     parser.add_argument("--repeat", type=int, default=5, help="interleaved repeats")
+    parser.add_argument("--replay", type=int, default=0,
+                        help="only the planning replay of this many iterations")  # fmt: skip
+    parser.add_argument("--ugv", type=int, default=3, help="UGVs of the recorded run")
+    parser.add_argument("--recording", default="", help="recording file (kept between runs)")
     args = parser.parse_args()
+    sys.path.insert(0, str(Path(__file__).resolve().parent))
+    if args.replay:
+        bench_replay(args)
+        return
     truth = load_world("nav2_depot")
     bench_planner(truth)
     bench_frontiers(truth)
     bench_laser(truth)
-    sys.path.insert(0, str(Path(__file__).resolve().parent))
     from bench_scale import warehouse
 
     bench_coarse(warehouse(args.cells), args.repeat)

@@ -24,9 +24,11 @@ import numpy.typing as npt
 from coordinator.allocation import Goal, NearestAllocator
 from coordinator.coarse_iteration import CoarseIterationPlanner
 from coordinator.iteration_plan import IterationPlan, RobotState
+from gridmap.coarse_planner import CoarsePlanner
+from gridmap.distance import DistanceFields
 from protocol.grid import GridGeometry
 
-__all__ = ["Call", "Recording", "fingerprint", "record", "replay"]
+__all__ = ["Call", "Recording", "baseline_planner", "fingerprint", "record", "replay"]
 
 #: Routes per robot in a fingerprint: to its this many cheapest goals.
 ROUTES_PER_ROBOT = 3
@@ -166,6 +168,27 @@ def load(path: Path) -> Recording:
 
     result: Recording = pickle.loads(path.read_bytes())
     return result
+
+
+class EveryIdFields(DistanceFields):
+    """Distance fields as before the compact graph: Dijkstra on every id of the graph."""
+
+    def _kept_ids(self) -> npt.NDArray[np.int64]:
+        return np.arange(self.coarse.nodes)
+
+
+class _EveryIdGrids(CoarsePlanner):
+    def distances(self, starts: Sequence[tuple[int, int] | None]) -> DistanceFields:
+        return EveryIdFields(self.coarse, starts)
+
+
+def baseline_planner(geometry: GridGeometry, config: Any) -> CoarseIterationPlanner:
+    """The coarse planner as it was before issue 9's planning work: distance fields on every
+    id of the block graph, goals made afresh every plan (the benchmark's baseline)."""
+    planner = CoarseIterationPlanner(geometry, config)
+    planner.grids = _EveryIdGrids(geometry, config.robot_radius_m, config.planning_cell_m)
+    planner.goal_cache = None
+    return planner
 
 
 def timed_replay(

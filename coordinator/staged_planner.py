@@ -104,7 +104,9 @@ class StagedPlanner(ABC, Generic[Grids]):
     def __init__(self, geometry: GridGeometry, config: ExplorationConfig) -> None:
         self.geometry = geometry
         self.config = config
-        self._goals: dict[tuple[int, tuple[int, int]], Goal] = {}
+        #: Goals of the last plan by frontier id and cell, lent to the next plan (None:
+        #: every plan makes its goals afresh).
+        self.goal_cache: dict[tuple[int, tuple[int, int]], Goal] | None = {}
 
     @property
     @abstractmethod
@@ -150,7 +152,7 @@ class StagedPlanner(ABC, Generic[Grids]):
             self.geometry,
             blacklist_xy,
             self.config.blacklist_radius_m,
-            cache=self._goals,
+            cache=self.goal_cache,
         )
         goals.extend(extra_goals)
         costs, route = self._cost(robots, goals, grids)

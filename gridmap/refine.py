@@ -129,15 +129,22 @@ def _position(flat: npt.NDArray[np.int64], value: int) -> int:
 def _fine_graph(
     passable: npt.NDArray[np.bool_], flat: npt.NDArray[np.int64], resolution_m: float
 ) -> csr_array:
-    """8-connected graph (no corner cutting) of the cells ``flat`` (sorted flat indices)."""
+    """8-connected graph (no corner cutting) of the cells ``flat`` (sorted flat indices).
+
+    Built row by row in CSR form: a cell's neighbours, taken in the order of their flat
+    offsets (``-w-1, -w, -w+1, -1, +1, w-1, w, w+1``), come in increasing position, so the
+    rows are already what a COO-to-CSR conversion would sort them into.
+    """
     height, width = passable.shape
     n = flat.size
     iy, ix = np.divmod(flat, width)
-    sources: list[npt.NDArray[np.int64]] = []
-    targets: list[npt.NDArray[np.int64]] = []
-    weights: list[npt.NDArray[np.float64]] = []
     diagonal = resolution_m * math.sqrt(2.0)
-    for dx, dy in ((1, 0), (0, 1), (1, 1), (-1, 1)):
+    # Neighbour positions per cell and direction (-1: none), directions by flat offset.
+    table = np.full((n, 8), -1, dtype=np.int64)
+    straight = resolution_m
+    weight = np.array([diagonal, straight, diagonal, straight, straight, diagonal, straight, diagonal])
+    # Forward moves (the offset's direction) and the slot of the reverse move.
+    for slot, back, (dx, dy) in ((4, 3, (1, 0)), (6, 1, (0, 1)), (7, 0, (1, 1)), (5, 2, (-1, 1))):
         jx, jy = ix + dx, iy + dy
         ok = (jx >= 0) & (jx < width) & (jy < height)
         if dx and dy:
@@ -145,15 +152,13 @@ def _fine_graph(
             ok[ok] &= passable[iy[ok], jx[ok]] & passable[jy[ok], ix[ok]]
         wanted = jy * width + jx
         pos = np.searchsorted(flat, wanted)
-        pos_ok = pos < n
-        ok &= pos_ok
+        ok &= pos < n
         ok[ok] &= flat[pos[ok]] == wanted[ok]
         src, dst = np.flatnonzero(ok), pos[ok]
-        w = diagonal if dx and dy else resolution_m
-        sources.extend((src, dst))
-        targets.extend((dst, src))
-        weights.extend((np.full(src.size, w), np.full(src.size, w)))
-    return csr_array(
-        (np.concatenate(weights), (np.concatenate(sources), np.concatenate(targets))),
-        shape=(n, n),
-    )
+        table[src, slot] = dst
+        table[dst, back] = src
+    present = table >= 0
+    indptr = np.zeros(n + 1, dtype=np.int32)
+    np.cumsum(present.sum(axis=1), out=indptr[1:])
+    data = np.broadcast_to(weight, table.shape)[present]
+    return csr_array((data, table[present].astype(np.int32), indptr), shape=(n, n))
