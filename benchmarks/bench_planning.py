@@ -247,6 +247,11 @@ def bench_coarse(truth: OccupancyMap, repeat: int) -> None:
             report(f"distance field: {name} (blocks) vs exact fine", t[name], t["exact"])
 
 
+def _recorder(times: list[float]) -> Callable[[int, object, float], None]:
+    """An ``on_plan`` callback that appends each plan's CPU time to ``times``."""
+    return lambda _i, _plan, cpu: times.append(cpu)
+
+
 def bench_replay(args: argparse.Namespace) -> None:
     """The planning step replayed on a recorded warehouse run: today's vs the baseline."""
     import tempfile
@@ -276,14 +281,13 @@ def bench_replay(args: argparse.Namespace) -> None:
     for _ in range(args.repeat):
         for name, make in planners.items():
             run: list[float] = []
-            prints[name] = replay(
-                recording, make, calls=calls, on_plan=lambda _i, _p, cpu: run.append(cpu)
-            )
+            prints[name] = replay(recording, make, calls=calls, on_plan=_recorder(run))
             times[name].append(run)
     # Per plan, the median over the repeats; then the median plan and the sum.
     per_plan = {name: np.median(np.array(t), axis=0) for name, t in times.items()}
     print(f"planning replay: {calls} plans of a {args.ugv}-UGV warehouse run "
-          f"({recording.geometry.size} cells), {args.repeat} interleaved repeats, CPU time")  # fmt: skip
+          f"({recording.geometry.size} cells), {args.repeat} interleaved repeats, "
+          "CPU time")  # fmt: skip
     new, old = per_plan["today"], per_plan["baseline"]
     report("plan, median (today vs baseline)", 1e3 * float(np.median(new)),
            1e3 * float(np.median(old)))  # fmt: skip

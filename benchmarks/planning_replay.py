@@ -81,7 +81,7 @@ def _recording(calls: list[Call], configs: list[Any]) -> Iterator[None]:
         configs.append((self.geometry, self.config))
         return original(self, cells, robots, **kwargs)
 
-    CoarseIterationPlanner.plan = plan  # type: ignore[method-assign]
+    CoarseIterationPlanner.plan = plan  # type: ignore[method-assign, assignment]
     try:
         yield
     finally:

@@ -47,6 +47,8 @@ Chunk = tuple[npt.NDArray[np.int32], npt.NDArray[np.int32], npt.NDArray[np.float
 _CHUNK = 32
 IntArray = npt.NDArray[np.int64]
 FloatArray = npt.NDArray[np.float64]
+#: Out-degree per id, then the targets and weights of all edges in id order.
+Adjacency = tuple[npt.NDArray[np.int32], npt.NDArray[np.int32], FloatArray]
 
 
 class CoarseGraph:
@@ -79,6 +81,8 @@ class CoarseGraph:
         self.parts_max = 1
         #: Node id of part ``p >= 2`` of each block at ``[block, p - 2]``; -1 for none.
         self.extra_id = np.full((self.blocks, 0), -1, dtype=np.int64)
+        #: :meth:`adjacency` of the current graph, None until asked for after a change.
+        self._adjacency: Adjacency | None = None
         self._layout(8)
 
     # -- lookups --------------------------------------------------------------------------
@@ -113,7 +117,7 @@ class CoarseGraph:
         size = self.nodes + len(targets)
         return csr_array((data, indices, indptr), shape=(size, size))
 
-    def adjacency(self) -> tuple[npt.NDArray[np.int32], npt.NDArray[np.int32], FloatArray]:
+    def adjacency(self) -> Adjacency:
         """Out-degree of every id, then the targets and weights of all edges in id order
         (the rows of :attr:`graph`)."""
         if self._adjacency is None:  # kept until the next update changes the graph
@@ -211,7 +215,6 @@ class CoarseGraph:
         self.extra_id[:] = -1
         empty = (np.zeros(self.chunk_size, dtype=np.int32), np.zeros(0, np.int32), np.zeros(0))
         self._chunks: list[Chunk] = [empty] * (self.by_count * self.tiles)
-        self._adjacency: tuple[npt.NDArray[np.int32], npt.NDArray[np.int32], FloatArray] | None
         self._adjacency = None
 
     def _first_ids(self, by: IntArray, bx: IntArray) -> IntArray:

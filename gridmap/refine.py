@@ -142,7 +142,9 @@ def _fine_graph(
     # Neighbour positions per cell and direction (-1: none), directions by flat offset.
     table = np.full((n, 8), -1, dtype=np.int64)
     straight = resolution_m
-    weight = np.array([diagonal, straight, diagonal, straight, straight, diagonal, straight, diagonal])
+    weight = np.array(
+        [diagonal, straight, diagonal, straight, straight, diagonal, straight, diagonal]
+    )
     # Forward moves (the offset's direction) and the slot of the reverse move.
     for slot, back, (dx, dy) in ((4, 3, (1, 0)), (6, 1, (0, 1)), (7, 0, (1, 1)), (5, 2, (-1, 1))):
         jx, jy = ix + dx, iy + dy

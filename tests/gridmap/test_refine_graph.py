@@ -5,6 +5,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
+import numpy.typing as npt
 from hypothesis import given, settings
 from hypothesis import strategies as st
 from scipy.sparse import coo_array
@@ -14,7 +15,9 @@ from gridmap.refine import _fine_graph
 RES = 0.05
 
 
-def _edge_list_graph(passable: np.ndarray, flat: np.ndarray) -> coo_array:
+def _edge_list_graph(
+    passable: npt.NDArray[np.bool_], flat: npt.NDArray[np.int64], res: float = RES
+) -> coo_array:
     """The oracle: every allowed move of the cells ``flat`` as (source, target) pairs."""
     height, width = passable.shape
     at = {int(c): i for i, c in enumerate(flat)}
@@ -31,7 +34,7 @@ def _edge_list_graph(passable: np.ndarray, flat: np.ndarray) -> coo_array:
                     continue
                 rows.append(i)
                 cols.append(j)
-                data.append(RES * math.sqrt(2.0) if dx and dy else RES)
+                data.append(res * math.sqrt(2.0) if dx and dy else res)
     return coo_array((data, (rows, cols)), shape=(flat.size, flat.size))
 
 
