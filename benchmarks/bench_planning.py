@@ -30,6 +30,7 @@ import sys
 import time
 from collections.abc import Callable
 from pathlib import Path
+from typing import Any
 
 import networkx as nx
 import numpy as np
@@ -167,6 +168,17 @@ def median_ms(actions: dict[str, Callable[[], object]], repeat: int = 5) -> dict
     return {name: 1e3 * statistics.median(values) for name, values in times.items()}
 
 
+def median_cpu_ms(actions: dict[str, Callable[[], object]], repeat: int) -> dict[str, float]:
+    """Median CPU time (ms, ``time.process_time``) of each action, interleaved."""
+    times: dict[str, list[float]] = {name: [] for name in actions}
+    for _ in range(repeat):
+        for name, action in actions.items():
+            start = time.process_time()
+            action()
+            times[name].append(time.process_time() - start)
+    return {name: 1e3 * statistics.median(values) for name, values in times.items()}
+
+
 def half_explored(truth: OccupancyMap) -> npt.NDArray[np.int8]:
     """The map with its right half unknown."""
     cells = truth.cells.copy()
@@ -257,9 +269,10 @@ def bench_replay(args: argparse.Namespace) -> None:
     import tempfile
 
     from bench_scale import warehouse
-    from planning_replay import baseline_planner, load, record, replay, save
+    from planning_replay import EveryIdFields, baseline_planner, load, record, replay, save
 
     from coordinator.coarse_iteration import CoarseIterationPlanner
+    from gridmap.distance import DistanceFields
     from gridmap.map_server import save_map
     from sims.scenario import ExploreScenario
 
@@ -275,7 +288,13 @@ def bench_replay(args: argparse.Namespace) -> None:
         if path is not None:
             save(recording, path)
     calls = min(args.replay, len(recording.calls))
-    planners = {"today": CoarseIterationPlanner, "baseline": baseline_planner}
+    last: list[CoarseIterationPlanner] = []
+
+    def today(geometry: Any, config: Any) -> CoarseIterationPlanner:
+        last[:] = [CoarseIterationPlanner(geometry, config)]
+        return last[0]
+
+    planners = {"today": today, "baseline": baseline_planner}
     times: dict[str, list[list[float]]] = {name: [] for name in planners}
     prints = {}
     for _ in range(args.repeat):
@@ -295,6 +314,15 @@ def bench_replay(args: argparse.Namespace) -> None:
     print(f"new/old CPU ratio: median plan {np.median(new) / np.median(old):.3f}, "
           f"total {new.sum() / old.sum():.3f}; identical plans: "
           f"{prints['today'] == prints['baseline']}")  # fmt: skip
+    # The distance fields alone, on the block graph of the last plan replayed.
+    grids = last[0].grids
+    starts = [grids.start_cell(r.x_m, r.y_m) for r in recording.calls[calls - 1].robots]
+    t = median_cpu_ms({
+        "compact": lambda: DistanceFields(grids.coarse, starts),
+        "every id": lambda: EveryIdFields(grids.coarse, starts),
+    }, 5 * args.repeat)  # fmt: skip
+    report(f"distance fields, {len(starts)} robots (compact vs every id)",
+           t["compact"], t["every id"])  # fmt: skip
 
 
 def main() -> None:

@@ -6,7 +6,8 @@ that changed since the previous call), the robots, the blacklist and the extra g
 :func:`replay` feeds the calls, in order, to a fresh planner and returns, per call, what the
 plan decided (:func:`fingerprint`: frontiers, goals, costs and the route of every robot to
 its cheapest goals). Two planners that give the same fingerprints on a run decide the same
-run. Used by ``bench_planning.py --replay`` and by the planner's identity tests.
+run. Used by ``bench_planning.py --replay`` (tests/coordinator/test_planner_identity.py
+checks the same on small built-in worlds, without a bus).
 """
 
 from __future__ import annotations
@@ -28,7 +29,17 @@ from gridmap.coarse_planner import CoarsePlanner
 from gridmap.distance import DistanceFields
 from protocol.grid import GridGeometry
 
-__all__ = ["Call", "Recording", "baseline_planner", "fingerprint", "record", "replay"]
+__all__ = [
+    "Call",
+    "EveryIdFields",
+    "Recording",
+    "baseline_planner",
+    "fingerprint",
+    "load",
+    "record",
+    "replay",
+    "save",
+]
 
 #: Routes per robot in a fingerprint: to its this many cheapest goals.
 ROUTES_PER_ROBOT = 3
@@ -189,21 +200,3 @@ def baseline_planner(geometry: GridGeometry, config: Any) -> CoarseIterationPlan
     planner.grids = _EveryIdGrids(geometry, config.robot_radius_m, config.planning_cell_m)
     planner.goal_cache = None
     return planner
-
-
-def timed_replay(
-    recording: Recording, make: Callable[[GridGeometry, Any], CoarseIterationPlanner]
-) -> list[float]:
-    """CPU seconds of each planning call when the recording is replayed through ``make``."""
-    times: list[float] = []
-    replay(recording, make, on_plan=lambda _i, _p, cpu: times.append(cpu))
-    return times
-
-
-def parts(plans: Sequence[IterationPlan]) -> dict[str, float]:
-    """Total wall time of each planning part over ``plans``."""
-    total: dict[str, float] = {}
-    for plan in plans:
-        for name, value in plan.timings_s.items():
-            total[name] = total.get(name, 0.0) + value
-    return total
