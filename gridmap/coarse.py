@@ -46,6 +46,9 @@ Chunk = tuple[npt.NDArray[np.int32], npt.NDArray[np.int32], npt.NDArray[np.float
 #: Blocks per chunk (along a block row).
 _CHUNK = 32
 IntArray = npt.NDArray[np.int64]
+FloatArray = npt.NDArray[np.float64]
+#: Out-degree per id, then the targets and weights of all edges in id order.
+Adjacency = tuple[npt.NDArray[np.int32], npt.NDArray[np.int32], FloatArray]
 
 
 class CoarseGraph:
@@ -78,6 +81,8 @@ class CoarseGraph:
         self.parts_max = 1
         #: Node id of part ``p >= 2`` of each block at ``[block, p - 2]``; -1 for none.
         self.extra_id = np.full((self.blocks, 0), -1, dtype=np.int64)
+        #: :meth:`adjacency` of the current graph, None until asked for after a change.
+        self._adjacency: Adjacency | None = None
         self._layout(8)
 
     # -- lookups --------------------------------------------------------------------------
@@ -111,6 +116,18 @@ class CoarseGraph:
         data = np.concatenate([d for _, _, d in self._chunks] + list(weights))
         size = self.nodes + len(targets)
         return csr_array((data, indices, indptr), shape=(size, size))
+
+    def adjacency(self) -> Adjacency:
+        """Out-degree of every id, then the targets and weights of all edges in id order
+        (the rows of :attr:`graph`)."""
+        if self._adjacency is None:  # kept until the next update changes the graph
+            chunks = self._chunks
+            self._adjacency = (
+                np.concatenate([c for c, _, _ in chunks]),
+                np.concatenate([i for _, i, _ in chunks]),
+                np.concatenate([d for _, _, d in chunks]),
+            )
+        return self._adjacency
 
     def node_of(self, ix: npt.ArrayLike, iy: npt.ArrayLike) -> IntArray:
         """Node of each fine cell ``(ix, iy)``; -1 where the cell is not passable."""
@@ -165,6 +182,7 @@ class CoarseGraph:
             dirty[by0:by1, bx0 // _CHUNK : -(-bx1 // _CHUNK)] = True
         if not dirty.any():
             return
+        self._adjacency = None
         renumbered = dirty_rects(dirty)
         if not all(self._number(rect) for rect in renumbered):
             dirty[:] = True  # the id layout grew: renumber everything
@@ -197,6 +215,7 @@ class CoarseGraph:
         self.extra_id[:] = -1
         empty = (np.zeros(self.chunk_size, dtype=np.int32), np.zeros(0, np.int32), np.zeros(0))
         self._chunks: list[Chunk] = [empty] * (self.by_count * self.tiles)
+        self._adjacency = None
 
     def _first_ids(self, by: IntArray, bx: IntArray) -> IntArray:
         chunk = by * self.tiles + bx // _CHUNK
