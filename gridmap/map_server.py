@@ -179,7 +179,8 @@ def parse_map(
         width=width, height=height, resolution_m=resolution, origin_x_m=ox, origin_y_m=oy
     )
     # The image's top row is the map's far edge: flip so that row 0 touches the origin.
-    return OccupancyMap(geometry=geometry, cells=np.ascontiguousarray(cells[::-1]))
+    # OccupancyMap copies the flipped view into a contiguous grid: one copy, not two.
+    return OccupancyMap(geometry=geometry, cells=cells[::-1])
 
 
 def save_map(
@@ -337,9 +338,26 @@ def _cells(
     else:
         p = mean / pixels.maxval if negate else (pixels.maxval - mean) / pixels.maxval
         table = _threshold(p, occupied, free)
-    cells: npt.NDArray[np.int8] = table[key]
+    cells = _look_up(table, key)
     if mode == "scale" and pixels.alpha is not None:
         cells[pixels.alpha != _OPAQUE] = UNKNOWN
+    return cells
+
+
+#: Pixels looked up at once by :func:`_look_up`.
+_LOOKUP_PIXELS = 1 << 18
+
+
+def _look_up(
+    table: npt.NDArray[np.int8], key: npt.NDArray[np.integer[Any]]
+) -> npt.NDArray[np.int8]:
+    """``table[key]`` in blocks of rows: numpy turns an index array into a platform-int one
+    before indexing, 8 bytes a pixel, so the whole image at once was a 32 MB temporary at
+    4 M pixels; a block's is 2 MB."""
+    cells = np.empty(key.shape, dtype=np.int8)
+    rows = max(1, _LOOKUP_PIXELS // max(1, key.shape[1]))
+    for r0 in range(0, key.shape[0], rows):
+        cells[r0 : r0 + rows] = table[key[r0 : r0 + rows]]
     return cells
 
 

@@ -37,14 +37,7 @@ class OccupancyMap:
             raise MapError(
                 f"cells shape {cells.shape} does not match geometry (height, width) {expected}"
             )
-        # Three comparisons: 12x faster than np.isin on a 16M-cell map (8 ms vs 92 ms).
-        bad = ~((cells == FREE) | (cells == UNKNOWN) | (cells == OCCUPIED))
-        if bad.any():
-            iy, ix = (int(v) for v in np.argwhere(bad)[0])
-            raise MapError(
-                f"cell (ix={ix}, iy={iy}) has value {int(cells[iy, ix])}; "
-                f"allowed values are {CELL_VALUES} (unknown, free, occupied)"
-            )
+        _check_cell_values(cells)
         frozen = np.array(cells, dtype=np.int8, copy=True)
         frozen.flags.writeable = False
         object.__setattr__(self, "cells", frozen)
@@ -74,6 +67,29 @@ class OccupancyMap:
     def free_count(self) -> int:
         """Number of FREE cells."""
         return int(np.count_nonzero(self.cells == FREE))
+
+
+#: Cells checked at once by :func:`_check_cell_values`: its boolean temporaries stay this
+#: small (a few MB) instead of growing with the map (four full-grid masks before).
+_CHECK_CELLS = 1 << 20
+
+
+def _check_cell_values(cells: npt.NDArray[np.int8]) -> None:
+    """Raise MapError naming the first cell (row-major) whose value is not trinary."""
+    rows = max(1, _CHECK_CELLS // max(1, cells.shape[1]))
+    for r0 in range(0, cells.shape[0], rows):
+        block = cells[r0 : r0 + rows]
+        # Three comparisons: 12x faster than np.isin on a 16M-cell map (8 ms vs 92 ms).
+        bad = block == FREE
+        bad |= block == UNKNOWN
+        bad |= block == OCCUPIED
+        np.logical_not(bad, out=bad)
+        if bad.any():
+            iy, ix = (int(v) for v in np.argwhere(bad)[0])
+            raise MapError(
+                f"cell (ix={ix}, iy={r0 + iy}) has value {int(block[iy, ix])}; "
+                f"allowed values are {CELL_VALUES} (unknown, free, occupied)"
+            )
 
 
 def reachable_free(

@@ -142,8 +142,17 @@ class ElevatedWorld:
 
     def __post_init__(self) -> None:
         geo = self.floor.geometry
+        shape = (geo.height, geo.width)
+        if not self.regions:
+            # A world without regions (a plain map_server map) holds no per-cell layer: its
+            # heights and surface are read-only zero-stride views of one value, not two
+            # full grids (19 MB at 4 M cells, 5 bytes a cell, in every process that loads it).
+            object.__setattr__(self, "heights_m", np.broadcast_to(np.float32(0.0), shape))
+            object.__setattr__(self, "surface", np.broadcast_to(np.False_, shape))
+            self._check_starts()
+            return
         free = self.floor.cells == FREE
-        heights = np.zeros((geo.height, geo.width), dtype=np.float32)
+        heights = np.zeros(shape, dtype=np.float32)
         names: set[str] = set()
         for region in self.regions:
             if region.name in names:
@@ -163,7 +172,12 @@ class ElevatedWorld:
         surface.flags.writeable = False
         object.__setattr__(self, "heights_m", heights)
         object.__setattr__(self, "surface", surface)
-        ugv = self.ugv_occupancy()
+        self._check_starts()
+
+    def _check_starts(self) -> None:
+        """Raise WorldError unless every start is where its vehicle can stand."""
+        # The UGVs' floor is a full-grid copy in a world with regions: built only if needed.
+        ugv = self.ugv_occupancy() if self.starts.ugv else self.floor
         for x, y in self.starts.ugv:
             if not ugv.is_free(x, y):
                 raise WorldError(f"{self.name}: UGV start ({x}, {y}) is not on free floor")
@@ -179,7 +193,13 @@ class ElevatedWorld:
         return self.floor.geometry
 
     def ugv_occupancy(self) -> OccupancyMap:
-        """The floor truth for UGVs (laser and planner): surfaces of A are OCCUPIED."""
+        """The floor truth for UGVs (laser and planner): surfaces of A are OCCUPIED.
+
+        Without regions this is :attr:`floor` itself (an immutable map, so sharing it is
+        safe): a UGV process then holds one copy of the world's grid, not two.
+        """
+        if not self.regions:
+            return self.floor
         cells = np.array(self.floor.cells)
         cells[self.surface] = OCCUPIED
         return OccupancyMap(geometry=self.geometry, cells=cells)
