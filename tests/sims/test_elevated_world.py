@@ -260,3 +260,19 @@ def test_the_documented_example_loads(tmp_path: Path) -> None:
     world = load_world_file(write_world(tmp_path, example))
     assert [r.name for r in world.regions] == ["desk1", "table"]
     assert len(world.starts.ugv) == 2 and len(world.starts.mav) == 1
+
+
+def test_world_without_regions_has_zero_layers_and_its_floor(tmp_path: Path) -> None:
+    """Without regions: heights 0, no surface, read-only, and the UGV floor is the map."""
+    floor = load_map(write_room(tmp_path))
+    world = ElevatedWorld(name="room", floor=floor, regions=())
+    shape = (GEO.height, GEO.width)
+    assert world.heights_m.shape == shape and world.heights_m.dtype == np.float32
+    assert not world.heights_m.any() and not world.heights_m.flags.writeable
+    assert world.surface.shape == shape and not world.surface.any()
+    assert world.ugv_occupancy() is floor
+    assert world.mav_occupancy(1.0) == floor
+    top = np.zeros(shape)
+    top[floor.cells == OCCUPIED] = np.inf
+    top[floor.cells == UNKNOWN] = np.nan
+    assert np.array_equal(world.surface_field().top_m, top, equal_nan=True)
