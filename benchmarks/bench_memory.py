@@ -10,8 +10,11 @@ iterations. Each process's peak resident set is the kernel's high-water mark of 
 would not do: a child forked from this process starts with this process's resident set,
 the warehouse included, as its maximum). A baseline process (the same interpreter importing the same
 packages, no map, no bus) is measured the same way; what a fleet process holds above it is
-printed in MB and in full-grid copies (one int8 grid of the map: ``cells`` bytes). The issue's
-bound: a few full-grid copies per process.
+printed in MB and in full-grid copies (one int8 grid of the map: ``cells`` bytes). The same
+fleet on a small warehouse (``--small-cells``) is measured first: what each process holds
+whatever the map (its Zenoh session and threads, modules imported on first use) is in both, so
+the difference is what the map itself costs. The issue's bound: a few full-grid copies per
+process.
 """
 
 from __future__ import annotations
@@ -28,6 +31,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 from bench_scale import warehouse
 
 from gridmap.map_server import save_map
+from gridmap.occupancy import OccupancyMap
 from sims.endpoints import free_loopback_endpoint
 from sims.fleet_commands import agent_argv, coordinator_argv
 from sims.scenario import ExploreScenario, scenario_world
@@ -75,25 +79,15 @@ def _baseline_mb() -> float:
     return _watch({"baseline": subprocess.Popen([sys.executable, "-c", code])}, 120.0)["baseline"]
 
 
-def main() -> None:
-    parser = argparse.ArgumentParser(
-        description=__doc__.splitlines()[0] if __doc__ else None,
-        formatter_class=argparse.ArgumentDefaultsHelpFormatter,
-    )
-    parser.add_argument("--cells", type=int, default=4_000_000, help="cells of the warehouse")
-    parser.add_argument("--ugv", type=int, default=3, help="UGV processes")
-    parser.add_argument("--iterations", type=int, default=40, help="iterations explored")
-    parser.add_argument("--timeout-s", type=float, default=900.0, help="longest run")
-    args = parser.parse_args()
-    if args.cells < 10_000 or args.ugv < 1 or args.iterations < 1:
-        parser.error("--cells >= 10000, --ugv >= 1 and --iterations >= 1 are needed")
-    truth = warehouse(args.cells)
-    cells = truth.geometry.size
-    baseline = _baseline_mb()
+def _fleet_peaks(
+    cells: int, ugvs: int, iterations: int, timeout_s: float
+) -> tuple[OccupancyMap, dict[str, float], float]:
+    """The warehouse of about ``cells`` cells, each fleet process's peak (MB), the wall time."""
+    truth = warehouse(cells)
     with tempfile.TemporaryDirectory(prefix="tandem-bench-") as tmp:
         yaml_path, _ = save_map(truth, Path(tmp) / "warehouse")
         scenario = ExploreScenario(
-            world=str(yaml_path), ugvs=args.ugv, seed=0, max_iterations=args.iterations
+            world=str(yaml_path), ugvs=ugvs, seed=0, max_iterations=iterations
         )
         starts = agent_starts(scenario, scenario_world(scenario).ugv_occupancy())
         endpoint = free_loopback_endpoint()
@@ -104,22 +98,59 @@ def main() -> None:
         for agent, start in starts.items():
             procs[agent] = subprocess.Popen(agent_argv(scenario, agent, start, endpoint))
         try:
-            peaks = _watch(procs, args.timeout_s)
+            peaks = _watch(procs, timeout_s)
         finally:
             for proc in procs.values():
                 if proc.poll() is None:
                     proc.kill()
-        wall = time.perf_counter() - t0
+        return truth, peaks, time.perf_counter() - t0
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(
+        description=__doc__.splitlines()[0] if __doc__ else None,
+        formatter_class=argparse.ArgumentDefaultsHelpFormatter,
+    )
+    parser.add_argument("--cells", type=int, default=4_000_000, help="cells of the warehouse")
+    parser.add_argument("--ugv", type=int, default=3, help="UGV processes")
+    parser.add_argument("--iterations", type=int, default=40, help="iterations explored")
+    parser.add_argument("--timeout-s", type=float, default=900.0, help="longest run")
+    parser.add_argument(
+        "--small-cells",
+        type=int,
+        default=100_000,
+        help="cells of a small warehouse run first: what a process holds at that size (its "
+        "bus session, threads, lazy imports) does not grow with the map, so the difference "
+        "is what the map costs (0: no small run)",
+    )
+    args = parser.parse_args()
+    if args.cells < 10_000 or args.ugv < 1 or args.iterations < 1:
+        parser.error("--cells >= 10000, --ugv >= 1 and --iterations >= 1 are needed")
+    if args.small_cells != 0 and not 10_000 <= args.small_cells < args.cells:
+        parser.error("--small-cells must be 0 or in [10000, --cells)")
+    baseline = _baseline_mb()
+    small: dict[str, float] = {}
+    if args.small_cells:
+        _, small, _ = _fleet_peaks(args.small_cells, args.ugv, args.iterations, args.timeout_s)
+    truth, peaks, wall = _fleet_peaks(args.cells, args.ugv, args.iterations, args.timeout_s)
+    cells = truth.geometry.size
     grid_mb = cells / 2**20
     print(
         f"warehouse {truth.geometry.width} x {truth.geometry.height} = {cells} cells "
         f"(one int8 grid {grid_mb:.1f} MB), {args.ugv} UGV processes, {args.iterations} "
         f"iterations, {wall:.0f} s; baseline process (imports only) {baseline:.0f} MB"
     )
-    print(f"{'process':<12} {'peak RSS MB':>12} {'above baseline':>15} {'grid copies':>12}")
+    head = f"{'process':<12} {'peak RSS MB':>12} {'above baseline':>15} {'grid copies':>12}"
+    if small:
+        head += f" {f'above {args.small_cells}-cell run':>24} {'grid copies':>12}"
+    print(head)
     for name, mb in peaks.items():
         above = mb - baseline
-        print(f"{name:<12} {mb:>12.1f} {above:>15.1f} {above / grid_mb:>12.1f}")
+        row = f"{name:<12} {mb:>12.1f} {above:>15.1f} {above / grid_mb:>12.1f}"
+        if small:
+            grown = mb - small[name]
+            row += f" {grown:>24.1f} {grown / grid_mb:>12.1f}"
+        print(row)
 
 
 if __name__ == "__main__":
