@@ -224,7 +224,10 @@ def test_a_hung_agent_that_returns_gets_work_and_its_driving_counts(tmp_path: Pa
     planned for again (reports later iterations), and the run's distance for it is all it
     drove (its last report's odometry)."""
     last: dict[str, Report] = {}
-    with _fleet(tmp_path, "hang", via_router=False) as fleet:
+    # Short drives (~280 iterations, ~9 s): the run must outlast the 3 s freeze with work left
+    # for the agent that returns (at 5 m drives one UGV alone finishes it in about 2 s).
+    slow = dataclasses.replace(SCENARIO, horizon_m=0.5)
+    with _fleet(tmp_path, "hang", via_router=False, scenario=slow) as fleet:
         with Bus(BusConfig(mode="client", connect=(fleet.endpoint,))) as observer:
             inbox = _observe(observer, "hang")
             _record_until(inbox, 2, [])
