@@ -1,13 +1,18 @@
-"""LaserScanner.scan (the staged walk) against the walk of every crossing it replaced.
+"""LaserScanner.scan (the compiled walk) against the numpy walk in stages it replaced.
 
-The baseline is ``tests/sims/laser_oracle.py`` (the vectorised walk of every crossing up to
-the range, as it was), measured in the same run on the same poses: free cells of a warehouse
-of ``--cells`` cells (``bench_scale.warehouse``, 0.03 m, so 268 crossings per axis of an 8 m
-ray; default 1.7 M cells) and of every built-in world, with random headings, the default
-laser (8 m, 360 rays). Both scanners run in turn on each pose set, ``--repeat`` times; the
-table holds the median milliseconds per scan (CPU time of this process: user and kernel,
-so page faults of large temporaries count) and their ratio. Every scan's cells are compared,
-and a mismatch stops the benchmark.
+The baseline is ``tests/sims/laser_staged.py`` (the vectorised walk in stages, as it was),
+measured in the same run on the same poses: free cells of a warehouse of ``--cells`` cells
+(``bench_scale.warehouse``, 0.03 m, so 268 crossings per axis of an 8 m ray; default 1.7 M
+cells) and of every built-in world, with random headings, the default laser (8 m, 360 rays).
+Both scanners run in turn on each pose set, ``--repeat`` times; the table holds the median
+milliseconds per scan (CPU time of this process: user and kernel) and their ratio. Every
+scan's cells are compared with the walk of every crossing (``tests/sims/laser_oracle.py``),
+and a mismatch stops the benchmark. The compile of the first call is not timed.
+
+Last, the warehouse poses are scanned through one scanner by one thread and then split
+between two threads: the compiled walk releases the GIL, so on two idle cores the two
+threads take about half the wall time of one (the numpy walk holds the GIL between its
+array operations).
 
 Run: ``python benchmarks/bench_laser.py [--cells N] [--poses N] [--repeat N]``.
 """
@@ -18,6 +23,7 @@ import argparse
 import math
 import statistics
 import sys
+import threading
 import time
 from pathlib import Path
 
@@ -55,18 +61,54 @@ def compare(name: str, truth: OccupancyMap, poses: list[Pose], repeat: int) -> N
     """One table row: both scanners on the same poses, interleaved; outputs checked."""
     sys.path.insert(0, str(ROOT))
     from tests.sims.laser_oracle import ReferenceScanner
+    from tests.sims.laser_staged import StagedScanner
 
-    ours, full = LaserScanner(LaserConfig()), ReferenceScanner(LaserConfig())
+    ours, staged, full = (
+        LaserScanner(LaserConfig()),
+        StagedScanner(LaserConfig()),
+        ReferenceScanner(LaserConfig()),
+    )
     for pose in poses:
         got, want = ours.scan(truth, *pose), full.scan(truth, *pose)
         if not (np.array_equal(got[0], want[0]) and np.array_equal(got[1], want[1])):
             raise SystemExit(f"{name}: cells differ from the full walk at pose {pose}")
-    times: dict[str, list[float]] = {"staged": [], "full": []}
+    times: dict[str, list[float]] = {"compiled": [], "staged": []}
     for _ in range(repeat):
-        times["full"].append(time_scans(full.scan, truth, poses))
-        times["staged"].append(time_scans(ours.scan, truth, poses))
-    staged, base = statistics.median(times["staged"]), statistics.median(times["full"])
-    print(f"{name:<34} {len(poses):>6} {staged:>10.3f} {base:>10.3f} {base / staged:>7.2f}")
+        times["staged"].append(time_scans(staged.scan, truth, poses))
+        times["compiled"].append(time_scans(ours.scan, truth, poses))
+    new, base = statistics.median(times["compiled"]), statistics.median(times["staged"])
+    print(f"{name:<34} {len(poses):>6} {new:>11.3f} {base:>10.3f} {base / new:>9.2f}")
+
+
+def wall_time(scan: object, truth: OccupancyMap, poses: list[Pose], threads: int) -> float:
+    """Seconds of wall time for ``threads`` threads to scan ``poses`` between them."""
+
+    def run(part: list[Pose]) -> None:
+        for pose in part:
+            scan(truth, *pose)  # type: ignore[operator]
+
+    workers = [threading.Thread(target=run, args=(poses[i::threads],)) for i in range(threads)]
+    start = time.perf_counter()
+    for worker in workers:
+        worker.start()
+    for worker in workers:
+        worker.join()
+    return time.perf_counter() - start
+
+
+def threads(truth: OccupancyMap, poses: list[Pose], repeat: int) -> None:
+    """Wall time of one thread and of two threads scanning the same poses."""
+    sys.path.insert(0, str(ROOT))
+    from tests.sims.laser_staged import StagedScanner
+
+    print(f"\n{'walk':<10} {'1 thread s':>11} {'2 threads s':>12} {'ratio':>6}")
+    for name, scanner in (
+        ("compiled", LaserScanner(LaserConfig())),
+        ("staged", StagedScanner(LaserConfig())),
+    ):
+        one = statistics.median(wall_time(scanner.scan, truth, poses, 1) for _ in range(repeat))
+        two = statistics.median(wall_time(scanner.scan, truth, poses, 2) for _ in range(repeat))
+        print(f"{name:<10} {one:>11.3f} {two:>12.3f} {two / one:>6.2f}")
 
 
 def main() -> None:
@@ -82,14 +124,15 @@ def main() -> None:
     sys.path.insert(0, str(Path(__file__).resolve().parent))
     from bench_scale import warehouse
 
-    print(f"{'map':<34} {'poses':>6} {'staged ms':>10} {'full ms':>10} {'x full':>7}")
-    truth = warehouse(args.cells)
-    geo = truth.geometry
-    name = f"warehouse {geo.width}x{geo.height}"
-    compare(name, truth, free_poses(truth, args.poses, args.seed), args.repeat)
+    print(f"{'map':<34} {'poses':>6} {'compiled ms':>11} {'staged ms':>10} {'x staged':>9}")
+    house = warehouse(args.cells)
+    name = f"warehouse {house.geometry.width}x{house.geometry.height}"
+    house_poses = free_poses(house, args.poses, args.seed)
+    compare(name, house, house_poses, args.repeat)
     for world in world_names():
         truth = load_world(world)
         compare(world, truth, free_poses(truth, args.poses, args.seed), args.repeat)
+    threads(house, house_poses, args.repeat)
 
 
 if __name__ == "__main__":

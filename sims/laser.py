@@ -1,7 +1,7 @@
 """A simulated planar laser range finder casting rays through a ground-truth grid.
 
-The rays are walked by :func:`sims.ray_walk.walk_rays`; the scanner checks the pose, keeps
-the padded truth grid, and turns the cells the rays saw into sorted, unique flat indices.
+The rays are walked by :func:`sims.ray_walk.walk_rays` (compiled); the scanner checks the
+pose, handles a sensor that is not in free space, and keeps each thread's window of marks.
 """
 
 from __future__ import annotations
@@ -14,9 +14,9 @@ import numpy as np
 import numpy.typing as npt
 
 from gridmap.occupancy import OccupancyMap
-from protocol.grid import FREE, OCCUPIED, UNKNOWN
+from protocol.grid import FREE, OCCUPIED
 from sims.errors import SensorError
-from sims.ray_walk import Workspace, walk_rays
+from sims.ray_walk import walk_rays, window_side
 
 __all__ = ["LaserConfig", "LaserScanner"]
 
@@ -60,14 +60,14 @@ class LaserConfig:
 class LaserScanner:
     """Casts the rays of a LaserConfig through a ground-truth OccupancyMap.
 
-    A scanner may be shared between threads: each thread walks in arrays of its own.
+    A scanner may be shared between threads: each thread walks in a window of its own, and
+    the walk releases the GIL, so threads scan in parallel.
     """
 
     def __init__(self, config: LaserConfig) -> None:
         """Keep the configuration and precompute the ray offsets."""
         self.config = config
         self._offsets = config.ray_offsets_rad()
-        self._cache: tuple[OccupancyMap, npt.NDArray[np.int8], int] | None = None
         self._local = threading.local()
 
     def scan(
@@ -107,58 +107,21 @@ class LaserScanner:
             return np.empty(0, dtype=np.int64), np.empty(0, dtype=np.int8)
 
         range_cells = self.config.range_m / geo.resolution_m
-        padded, pad = self._padded(truth, range_cells)
-        padded_width = geo.width + 2 * pad
-        local = self._local
-        if getattr(local, "workspace", None) is None:
-            local.workspace = Workspace()
-        walk = walk_rays(
-            padded=padded,
-            padded_width=padded_width,
-            base=(iy0 + pad) * padded_width + ix0 + pad,
+        angles = yaw_rad + self._offsets
+        return walk_rays(
+            cells=np.ascontiguousarray(truth.cells),
             gx=gx,
             gy=gy,
-            angles=yaw_rad + self._offsets,
+            cos=np.cos(angles),
+            sin=np.sin(angles),
             range_cells=range_cells,
-            workspace=local.workspace,
+            window=self._window(window_side(range_cells)),
         )
 
-        # Mark the cells in rows of the padded grid around the sensor (padded indices need
-        # no division there) and read the marks of the cells' bounding box back in
-        # row-major order: sorted and unique without a sort.
-        reach = math.ceil(range_cells) + 2  # no cell seen is farther from the sensor
-        marks = self._marks(2 * reach + 1, padded_width)
-        top = iy0 + pad - reach  # the padded row of the marks' first row
-        free = walk.free
-        np.subtract(free, top * padded_width, out=free)
-        marks.ravel()[free] = True
-        marks.ravel()[walk.hit - top * padded_width] = True
-        rows = slice(walk.row_min - top, walk.row_max - top + 1)
-        window = marks[rows, walk.col_min : walk.col_max + 1]
-        cols = walk.col_max - walk.col_min + 1
-        box = np.array(window)  # contiguous: flatnonzero scans it fast
-        window[...] = False
-        cells = np.flatnonzero(box)
-        # A box (row, column) as a map flat index: rows are geo.width apart in the map.
-        cells += (cells // cols) * (geo.width - cols)
-        cells += (walk.row_min - pad) * geo.width + walk.col_min - pad
-        values = np.full(len(cells), FREE, dtype=np.int8)
-        hit_row, hit_col = np.divmod(walk.hit, padded_width)
-        values[np.searchsorted(cells, (hit_row - pad) * geo.width + hit_col - pad)] = OCCUPIED
-        return cells.astype(np.int64, copy=False), values
-
-    def _padded(self, truth: OccupancyMap, range_cells: float) -> tuple[npt.NDArray[np.int8], int]:
-        """The truth grid, flattened, with an UNKNOWN margin wider than the laser range."""
-        if self._cache is None or self._cache[0] is not truth:
-            pad = math.ceil(range_cells) + 3
-            grid = np.pad(truth.cells, pad, constant_values=UNKNOWN).ravel()
-            self._cache = (truth, grid, pad)
-        return self._cache[1], self._cache[2]
-
-    def _marks(self, rows: int, width: int) -> npt.NDArray[np.bool_]:
-        """This thread's cleared marks: ``rows`` rows of the padded grid."""
-        marks: npt.NDArray[np.bool_] | None = getattr(self._local, "marks", None)
-        if marks is None or marks.shape != (rows, width):
-            marks = np.zeros((rows, width), dtype=np.bool_)
-            self._local.marks = marks
-        return marks
+    def _window(self, side: int) -> npt.NDArray[np.int8]:
+        """This thread's cleared window of marks, ``side`` cells square."""
+        window: npt.NDArray[np.int8] | None = getattr(self._local, "window", None)
+        if window is None or window.shape != (side, side):
+            window = np.zeros((side, side), dtype=np.int8)
+            self._local.window = window
+        return window

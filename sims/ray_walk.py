@@ -1,305 +1,161 @@
-"""The vectorised grid walk behind the simulated laser: every ray's cells, in stages.
+"""The compiled grid walk behind the simulated laser: every ray's cells, crossing by crossing.
 
 Each ray walks the cells it crosses in order (Amanatides & Woo, "A Fast Voxel Traversal
-Algorithm for Ray Tracing", Eurographics 1987, §3), vectorised over rays and crossings
-instead of stepped: along a ray the crossings of vertical grid lines happen at
-``t = tMaxX + k·tDeltaX`` and those of horizontal lines at ``t = tMaxY + m·tDeltaY``; the
-cell entered at a vertical crossing has column ``ix0 + stepX·(k+1)`` and row
-``iy0 + stepY·n`` where ``n`` counts the horizontal crossings not after it (and
-symmetrically). The first crossing into a non-free cell ends the ray; crossings before it
-are the cells the ray passed.
+Algorithm for Ray Tracing", Eurographics 1987, §3): along a ray the crossings of vertical
+grid lines happen at ``t = tMaxX + k·tDeltaX`` and those of horizontal lines at
+``t = tMaxY + m·tDeltaY`` (cells along the ray). The cell entered at a vertical crossing
+has column ``ix0 + stepX·(k+1)`` and row ``iy0 + stepY·n``, where ``n`` counts the
+horizontal crossings at or before it, ``floor((t - tMaxY) / tDeltaY) + 1``; at a horizontal
+crossing, symmetrically, the row steps ``m + 1`` times and the column counts the vertical
+crossings before it, ``ceil((t - tMaxX) / tDeltaX)``; both counts are clipped to
+``[0, ceil(range) + 1]``. Every cell comes from these formulas, not from a stepped index, so
+the walk sees exactly the cells of the vectorised walk of every crossing that the
+simulations were recorded with, bit for bit: a ray takes its crossings in order of ``t``
+(the horizontal one first at a tie), passes free cells, and stops at its range or at the
+first cell that is not free (an occupied one is seen, an unknown one or one off the grid is
+not).
 
-Most rays in a building stop at a wall well before the range, so the crossings are walked
-in stages (:func:`walk_rays`), and the arrays of a stage live in a reused
-:class:`Workspace`: numpy temporaries above malloc's mmap threshold (128 KiB) cost a page
-fault per page on every use, which made the walk of all crossings spend half its time in
-the kernel.
+The walk is one numba kernel (compiled on the first call and cached on disk, no fastmath, so
+every float operation is the IEEE one numpy does) that releases the GIL: the agents of a
+fleet scan on threads of one process.
 """
 
 from __future__ import annotations
 
-import itertools
 import math
-from dataclasses import dataclass
 
+import numba
 import numpy as np
 import numpy.typing as npt
 
-from protocol.grid import FREE, OCCUPIED
+from protocol.grid import FREE, OCCUPIED, UNKNOWN
 
-__all__ = ["Walk", "Workspace", "walk_rays"]
+__all__ = ["walk_rays", "window_side"]
 
 # Direction components below this are treated as parallel to the grid lines.
 _MIN_COMPONENT = 1e-12
-# Crossings per axis that the first stages walk; the next stage walks the rest in range.
-_STAGES = (48, 96)
-# Rows of the per-column parameters of the crossings (see _crossings).
-_T0, _DT, _OTHER_T0, _OTHER_DT, _STRIDE, _ACROSS, _CONST, _IN_RANGE = range(8)
+# Marks of the window: a cell not seen, seen free, seen occupied.
+_NONE, _SEEN_FREE, _SEEN_OCCUPIED = 0, 1, 2
 
 
-@dataclass(frozen=True, slots=True)
-class Walk:
-    """Cells seen by the rays: flat indices into the padded grid, and their bounds.
-
-    ``free`` (a view into the workspace, valid until its next walk) may repeat cells; the
-    rows and columns are of the padded grid and bound every cell of ``free`` and ``hit``.
-    """
-
-    free: npt.NDArray[np.intp]
-    hit: npt.NDArray[np.intp]
-    row_min: int
-    row_max: int
-    col_min: int
-    col_max: int
-
-
-class Workspace:
-    """Reused arrays of a walk, grown on demand: one per thread (a walk writes into it)."""
-
-    def __init__(self) -> None:
-        """Empty buffers; the first walks size them."""
-        self._size = 0
-        self._k = np.empty(0, dtype=np.float64)
-        self._t = np.empty(0, dtype=np.float64)
-        self._f = np.empty(0, dtype=np.float64)
-        self._value = np.empty(0, dtype=np.int8)
-        self._mask = np.empty(0, dtype=np.bool_)
-        self._free = np.empty(0, dtype=np.intp)
-        self._steps = np.arange(0, dtype=np.float64)
-
-    def stage(self, rows: int, width: int) -> tuple[npt.NDArray[np.float64], ...]:
-        """The k, t and f arrays of a stage of ``rows`` x ``width`` crossings."""
-        size = rows * width
-        if size > self._size:
-            self._size = size
-            self._k, self._t, self._f = (np.empty(size, dtype=np.float64) for _ in range(3))
-            self._value = np.empty(size, dtype=np.int8)
-            self._mask = np.empty(size, dtype=np.bool_)
-        if width > len(self._steps):
-            self._steps = np.arange(width, dtype=np.float64)
-        shape = (rows, width)
-        return (
-            self._k[:size].reshape(shape),
-            self._t[:size].reshape(shape),
-            self._f[:size].reshape(shape),
-            self._steps[:width],
-        )
-
-    def value_and_mask(
-        self, rows: int, width: int
-    ) -> tuple[npt.NDArray[np.int8], npt.NDArray[np.bool_]]:
-        """The cell values and a boolean mask of the stage last sized."""
-        size = rows * width
-        return self._value[:size].reshape(rows, width), self._mask[:size].reshape(rows, width)
-
-    def free(self, used: int, more: int) -> npt.NDArray[np.intp]:
-        """The seen-cell buffer, holding ``used`` cells, with room for ``more``."""
-        if used + more > len(self._free):
-            grown = np.empty(max(2 * len(self._free), used + more), dtype=np.intp)
-            grown[:used] = self._free[:used]
-            self._free = grown
-        return self._free
+def window_side(range_cells: float) -> int:
+    """Side (cells) of the square window around the sensor that holds every cell seen."""
+    return 2 * (math.ceil(range_cells) + 2) + 1
 
 
 def walk_rays(
     *,
-    padded: npt.NDArray[np.int8],
-    padded_width: int,
-    base: int,
+    cells: npt.NDArray[np.int8],
     gx: float,
     gy: float,
-    angles: npt.NDArray[np.float64],
+    cos: npt.NDArray[np.float64],
+    sin: npt.NDArray[np.float64],
     range_cells: float,
-    workspace: Workspace,
-) -> Walk:
-    """Walk every ray from grid point (gx, gy) up to range_cells or its first non-free cell.
+    window: npt.NDArray[np.int8],
+) -> tuple[npt.NDArray[np.int64], npt.NDArray[np.int8]]:
+    """The cells seen by rays from grid point (gx, gy) in the directions (cos, sin).
 
-    ``padded`` is the flattened truth grid with an UNKNOWN margin wider than the range, and
-    ``base`` the flat index of the sensor cell in it.
+    ``cells`` is the C-contiguous truth grid (rows are y); the sensor's cell must be on it
+    and free. ``window`` is an all-zero int8 square of :func:`window_side` cells, which the
+    walk marks and leaves all zero again (one per thread).
 
-    A stage takes the next crossings of both axes of the rays still going, and a ray is done
-    once it blocks, or runs out of range, before the nearer of its two last crossings
-    (``reach``): every crossing after the stage lies at or beyond ``reach``, so the ray sees
-    what a walk of all its crossings sees. A ray not done has seen every crossing before
-    ``reach`` (none of them blocks), and its next stage starts at its first crossing at or
-    after ``reach`` on each axis.
+    Returns:
+        Flat indices of the cells seen (int64, strictly increasing) and their values (int8).
     """
-    n = len(angles)
-    n_k = math.ceil(range_cells) + 1
-    every = _crossings(gx, gy, angles, padded_width=padded_width, base=base, n_k=n_k,
-                       range_cells=range_cells)  # fmt: skip
-    after_range = math.nextafter(range_cells, math.inf)
-    columns = np.arange(2 * n)
-    rays = columns[:n]
-    start = np.zeros(2 * n, dtype=np.float64)
-    free = workspace.free(0, 1)
-    free[0] = base
-    used = 1
-    ends: list[npt.NDArray[np.intp]] = [np.array([base], dtype=np.intp)]
-    blocks: list[npt.NDArray[np.intp]] = []
-    for stage in itertools.count():
-        m = len(rays)
-        params = every if m == n else every[:, np.concatenate([rays, rays + n])]
-        width = _width(params, start, stage, n_k)
-        t, flat, value = _walk(params, start, width, n_k, padded, workspace=workspace)
-        local = columns[: 2 * m]
-        first, arg = _first_block(t, value, range_cells, local, workspace)
-        y_blocks = first[m:] <= first[:m]
-        t_block = np.minimum(first[:m], first[m:])
-        reach = np.minimum(t[:m, -1], t[m:, -1])
-        done = (t_block < reach) | (range_cells < reach)
-
-        # A done ray sees its crossings in range and before the block; at a tie the
-        # horizontal crossing comes first, so it is seen if an x-crossing blocks (a y
-        # distance up to the block: below the next float after it). A ray not done sees
-        # every crossing before reach.
-        cut = np.where(done, t_block, reach)
-        cut_y = np.where(done & ~y_blocks, np.nextafter(cut, np.inf), cut)
-        limit = np.minimum(np.concatenate([cut, cut_y]), after_range)
-        _, seen = workspace.value_and_mask(2 * m, width)
-        np.less(t, limit[:, None], out=seen)
-        count = seen.sum(axis=1)
-        total = int(count.sum())
-        free = workspace.free(used, total)
-        free[used : used + total] = flat[seen]  # faster than np.compress(..., out=)
-        used += total
-        # Both coordinates move one way along a column, so its last cell seen, the sensor
-        # and the hits bound every cell seen.
-        some = count > 0
-        ends.append(flat[local[some], count[some] - 1])
-        # The cell that stopped each done ray (occupied or unknown: told apart at the end).
-        row = np.where(y_blocks, local[m:], local[:m])[done & (t_block < np.inf)]
-        blocks.append(flat[row, arg[row]])
-        going = ~done
-        if not going.any():
-            break
-        rays = rays[going]
-        start = (start + count)[np.concatenate([going, going])]
-
-    hit = np.concatenate(blocks)
-    hit = hit[padded[hit] == OCCUPIED]
-    row_of, col_of = np.divmod(np.concatenate([*ends, hit]), padded_width)
-    return Walk(
-        free=free[:used],
-        hit=hit,
-        row_min=int(row_of.min()),
-        row_max=int(row_of.max()),
-        col_min=int(col_of.min()),
-        col_max=int(col_of.max()),
-    )
+    seen: npt.NDArray[np.int64]
+    values: npt.NDArray[np.int8]
+    seen, values = _walk(
+        cells, float(gx), float(gy), cos, sin, float(range_cells),
+        math.ceil(range_cells) + 1, window,
+    )  # fmt: skip
+    return seen, values
 
 
-def _crossings(
-    gx: float, gy: float, angles: npt.NDArray[np.float64], *, padded_width: int, base: int,
-    n_k: int, range_cells: float,
-) -> npt.NDArray[np.float64]:  # fmt: skip
-    """The grid-line crossings of rays from grid point (gx, gy), whose cell is ``base``: one
-    column per ray and axis (the x columns of the rays, then their y columns), one row per
-    parameter.
-
-    The k-th crossing of a column is ``T0 + k·DT`` cells along the ray (Amanatides & Woo's
-    tMax and tDelta). The cell it enters is k + 1 steps along the column's axis and, along
-    the other, as many steps as the other axis has crossings before it: ``floor(r) + 1``
-    for an x column (crossings at or before it: ties step y first) and ``ceil(r)`` for a y
-    column, where ``r = (t - t0') / dt'`` with the other axis's ``t0'`` and ``dt'``. A y
-    column keeps ``-dt'`` in OTHER_DT, so with ``f = floor(r)`` of either kind the count is
-    ``f + 1`` or ``-f`` (IEEE division and floor are symmetric under negation: this is
-    exactly ``ceil``). The count is clipped to ``[0, n_k]``: within the range the top
-    never binds (``r <= t <= range`` as ``t0' >= 0`` and ``dt' >= 1``) and neither does
-    the bottom for an x column (``r >= -t0'/dt' >= -1`` as ``t >= 0`` and
-    ``t0' <= dt'``), so only a y column's ``ceil(r) >= 0`` is applied; past the range a
-    cell may lie off the padded grid, where :func:`_walk` clips the lookup and nothing reads
-    it (a block past the range is no block). The cell's flat index in the padded grid is
-    ``CONST + k·STRIDE + f·ACROSS``. IN_RANGE estimates how many crossings lie within the
-    range.
-    """
-    n = len(angles)
-    d = np.stack([np.cos(angles), np.sin(angles)])
-    g = np.array([[gx], [gy]])
-    i0 = np.floor(g)
-    unit = np.array([[1.0], [float(padded_width)]])
-    mag = np.maximum(np.abs(d), _MIN_COMPONENT)
-    p = np.empty((8, 2, n), dtype=np.float64)
-    np.divide(np.where(d < 0, g - i0, i0 + 1.0 - g), mag, out=p[_T0])
-    np.divide(1.0, mag, out=p[_DT])
-    p[_OTHER_T0] = p[_T0, ::-1]
-    p[_OTHER_DT, 0] = p[_DT, 1]
-    np.negative(p[_DT, 0], out=p[_OTHER_DT, 1])
-    np.copyto(p[_STRIDE], np.where(d < 0, -unit, unit))
-    p[_ACROSS, 0] = p[_STRIDE, 1]
-    np.negative(p[_STRIDE, 0], out=p[_ACROSS, 1])
-    p[_CONST, 0] = p[_STRIDE, 0] + p[_STRIDE, 1]
-    p[_CONST, 1] = p[_STRIDE, 1]
-    p[_CONST] += float(base)
-    np.floor((range_cells - p[_T0]) / p[_DT], out=p[_IN_RANGE])
-    p[_IN_RANGE] += 1.0
-    return p.reshape(8, 2 * n)
-
-
-def _width(
-    params: npt.NDArray[np.float64], start: npt.NDArray[np.float64], stage: int, n_k: int
-) -> int:
-    """How many crossings per column a stage walks.
-
-    The first stages walk :data:`_STAGES`; the next walks the crossings left in range (an
-    estimate) and one past; any stage after that walks every crossing left, up to ``n_k``,
-    where every ray has passed its range. No stage walks past the estimate.
-    """
-    left = int(np.max(params[_IN_RANGE] - start)) + 2
-    if stage < len(_STAGES):
-        return max(1, min(_STAGES[stage], left))
-    full = n_k + 1 - int(start.min())
-    return max(1, min(left, full)) if stage == len(_STAGES) else full
-
-
-def _walk(
-    params: npt.NDArray[np.float64],
-    start: npt.NDArray[np.float64],
-    width: int,
+@numba.njit(cache=True, nogil=True)
+def _walk(  # noqa: PLR0917  # numba kernels take no keyword-only arguments
+    cells: npt.NDArray[np.int8],
+    gx: float,
+    gy: float,
+    cos: npt.NDArray[np.float64],
+    sin: npt.NDArray[np.float64],
+    range_cells: float,
     n_k: int,
-    padded: npt.NDArray[np.int8],
-    *,
-    workspace: Workspace,
-) -> tuple[npt.NDArray[np.float64], npt.NDArray[np.intp], npt.NDArray[np.int8]]:
-    """Crossings ``start`` to ``start + width - 1`` of each column of ``params`` (k clipped
-    to ``n_k``, past the range): their distances, the flat indices of the cells they enter,
-    and those cells' values (see :func:`_crossings`); one row per column, in the workspace.
-    """
-    col = params[:, :, None]
-    k, t, f, steps = workspace.stage(len(start), width)
-    np.add(start[:, None], steps[None, :], out=k)
-    if start.max() + width - 1 > n_k:
-        np.minimum(k, float(n_k), out=k)
-    np.multiply(k, col[_DT], out=t)
-    np.add(col[_T0], t, out=t)
-    np.subtract(t, col[_OTHER_T0], out=f)
-    np.divide(f, col[_OTHER_DT], out=f)
-    np.floor(f, out=f)
-    y = len(start) // 2
-    np.minimum(f[y:], 0.0, out=f[y:])  # a y column's count ceil(r) = -f is at least 0
-    f *= col[_ACROSS]
-    k *= col[_STRIDE]
-    f += k
-    f += col[_CONST]
-    flat = k.view(np.intp)  # k is spent: its memory takes the indices
-    np.copyto(flat, f, casting="unsafe")  # exact: f holds whole numbers
-    value, _ = workspace.value_and_mask(len(start), width)
-    np.take(padded, flat, out=value, mode="clip")  # cells past the range may be off the grid
-    return t, flat, value
+    window: npt.NDArray[np.int8],
+) -> tuple[npt.NDArray[np.int64], npt.NDArray[np.int8]]:
+    """The kernel of :func:`walk_rays`; ``n_k`` is the clip of the crossing counts."""
+    height, width = cells.shape
+    fx, fy = math.floor(gx), math.floor(gy)
+    ix0, iy0 = int(fx), int(fy)
+    reach = (window.shape[0] - 1) // 2
+    window[reach, reach] = _SEEN_FREE
+    count = 1
+    # Window rows and columns that bound every mark: along a ray both coordinates move
+    # one way, so its last cell, with the sensor's, bounds the cells it saw.
+    row_min = row_max = col_min = col_max = reach
+    for ray in range(len(cos)):
+        dx, dy = cos[ray], sin[ray]
+        step_x = -1 if dx < 0 else 1
+        step_y = -1 if dy < 0 else 1
+        mag_x = max(abs(dx), _MIN_COMPONENT)
+        mag_y = max(abs(dy), _MIN_COMPONENT)
+        t0_x = ((gx - fx) if dx < 0 else (fx + 1.0 - gx)) / mag_x
+        t0_y = ((gy - fy) if dy < 0 else (fy + 1.0 - gy)) / mag_y
+        dt_x = 1.0 / mag_x
+        dt_y = 1.0 / mag_y
+        k_x = 0
+        k_y = 0
+        off_x = 0
+        off_y = 0
+        while True:
+            t_x = t0_x + float(k_x) * dt_x
+            t_y = t0_y + float(k_y) * dt_y
+            if t_y <= t_x:  # a horizontal grid line first (also at a tie)
+                if t_y > range_cells:
+                    break
+                k_y += 1
+                off_y = step_y * k_y
+                before = float(math.ceil((t_y - t0_x) / dt_x))
+                off_x = step_x * int(min(max(before, 0.0), float(n_k)))
+            else:
+                if t_x > range_cells:
+                    break
+                k_x += 1
+                off_x = step_x * k_x
+                before = float(math.floor((t_x - t0_y) / dt_y)) + 1.0
+                off_y = step_y * int(min(max(before, 0.0), float(n_k)))
+            ix, iy = ix0 + off_x, iy0 + off_y
+            value = cells[iy, ix] if 0 <= ix < width and 0 <= iy < height else UNKNOWN
+            if value != FREE:
+                if value == OCCUPIED:
+                    # The cell that stops the ray is seen occupied (never also seen free:
+                    # no ray passes it); an unknown one is not seen, and only widens the
+                    # bounds below by a cell.
+                    row, col = reach + off_y, reach + off_x
+                    if window[row, col] == _NONE:
+                        window[row, col] = _SEEN_OCCUPIED
+                        count += 1
+                break
+            row, col = reach + off_y, reach + off_x
+            if window[row, col] == _NONE:
+                window[row, col] = _SEEN_FREE
+                count += 1
+        row, col = reach + off_y, reach + off_x
+        row_min = min(row_min, row)
+        row_max = max(row_max, row)
+        col_min = min(col_min, col)
+        col_max = max(col_max, col)
 
-
-def _first_block(
-    t: npt.NDArray[np.float64],
-    value: npt.NDArray[np.int8],
-    range_cells: float,
-    local: npt.NDArray[np.intp],
-    workspace: Workspace,
-) -> tuple[npt.NDArray[np.float64], npt.NDArray[np.intp]]:
-    """Per row, the distance of its first crossing into a non-free cell within range (inf
-    if none) and that crossing's column; distances grow along each row."""
-    _, nonfree = workspace.value_and_mask(*t.shape)
-    np.not_equal(value, FREE, out=nonfree)
-    arg = nonfree.argmax(axis=1)
-    t_first = t[local, arg]
-    blocks = nonfree[local, arg] & (t_first <= range_cells)
-    return np.where(blocks, t_first, np.inf), arg
+    # Read the marks back in row-major order (sorted and unique) and clear them.
+    seen = np.empty(count, dtype=np.int64)
+    values = np.empty(count, dtype=np.int8)
+    n = 0
+    for row in range(row_min, row_max + 1):
+        flat = (iy0 - reach + row) * width + ix0 - reach
+        for col in range(col_min, col_max + 1):
+            mark = window[row, col]
+            if mark != _NONE:
+                seen[n] = flat + col
+                values[n] = FREE if mark == _SEEN_FREE else OCCUPIED
+                window[row, col] = _NONE
+                n += 1
+    return seen, values
