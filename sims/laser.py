@@ -16,7 +16,7 @@ import numpy.typing as npt
 from gridmap.occupancy import OccupancyMap
 from protocol.grid import FREE, OCCUPIED
 from sims.errors import SensorError
-from sims.ray_walk import walk_rays, window_side
+from sims.ray_walk import walk_rays, window_shape
 
 __all__ = ["LaserConfig", "LaserScanner"]
 
@@ -115,13 +115,13 @@ class LaserScanner:
             cos=np.cos(angles),
             sin=np.sin(angles),
             range_cells=range_cells,
-            window=self._window(window_side(range_cells)),
+            window=self._window(window_shape(range_cells)),
         )
 
-    def _window(self, side: int) -> npt.NDArray[np.int8]:
-        """This thread's cleared window of marks, ``side`` cells square."""
-        window: npt.NDArray[np.int8] | None = getattr(self._local, "window", None)
-        if window is None or window.shape != (side, side):
-            window = np.zeros((side, side), dtype=np.int8)
+    def _window(self, shape: tuple[int, int]) -> npt.NDArray[np.uint64]:
+        """This thread's cleared window of marks, of the given shape."""
+        window: npt.NDArray[np.uint64] | None = getattr(self._local, "window", None)
+        if window is None or window.shape != shape:
+            window = np.zeros(shape, dtype=np.uint64)
             self._local.window = window
         return window

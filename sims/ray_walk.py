@@ -30,17 +30,19 @@ import numpy.typing as npt
 
 from protocol.grid import FREE, OCCUPIED, UNKNOWN
 
-__all__ = ["walk_rays", "window_side"]
+__all__ = ["walk_rays", "window_shape"]
 
 # Direction components below this are treated as parallel to the grid lines.
 _MIN_COMPONENT = 1e-12
-# Marks of the window: a cell not seen, seen free, seen occupied.
+# Marks of the window (one byte a cell): a cell not seen, seen free, seen occupied.
 _NONE, _SEEN_FREE, _SEEN_OCCUPIED = 0, 1, 2
 
 
-def window_side(range_cells: float) -> int:
-    """Side (cells) of the square window around the sensor that holds every cell seen."""
-    return 2 * (math.ceil(range_cells) + 2) + 1
+def window_shape(range_cells: float) -> tuple[int, int]:
+    """Rows and 8-byte words of the window of marks: a square around the sensor cell, wide
+    enough to hold every cell seen (the crossing counts are clipped to ceil(range) + 1)."""
+    side = 2 * (math.ceil(range_cells) + 2) + 1
+    return side, (side + 7) // 8
 
 
 def walk_rays(
@@ -51,12 +53,12 @@ def walk_rays(
     cos: npt.NDArray[np.float64],
     sin: npt.NDArray[np.float64],
     range_cells: float,
-    window: npt.NDArray[np.int8],
+    window: npt.NDArray[np.uint64],
 ) -> tuple[npt.NDArray[np.int64], npt.NDArray[np.int8]]:
     """The cells seen by rays from grid point (gx, gy) in the directions (cos, sin).
 
     ``cells`` is the C-contiguous truth grid (rows are y); the sensor's cell must be on it
-    and free. ``window`` is an all-zero int8 square of :func:`window_side` cells, which the
+    and free. ``window`` is an all-zero C-contiguous array of :func:`window_shape`, which the
     walk marks and leaves all zero again (one per thread).
 
     Returns:
@@ -80,14 +82,15 @@ def _walk(  # noqa: PLR0917  # numba kernels take no keyword-only arguments
     sin: npt.NDArray[np.float64],
     range_cells: float,
     n_k: int,
-    window: npt.NDArray[np.int8],
+    words: npt.NDArray[np.uint64],
 ) -> tuple[npt.NDArray[np.int64], npt.NDArray[np.int8]]:
     """The kernel of :func:`walk_rays`; ``n_k`` is the clip of the crossing counts."""
     height, width = cells.shape
     fx, fy = math.floor(gx), math.floor(gy)
     ix0, iy0 = int(fx), int(fy)
-    reach = (window.shape[0] - 1) // 2
-    window[reach, reach] = _SEEN_FREE
+    marks = words.view(np.int8)  # a word's marks are its eight bytes
+    reach = (words.shape[0] - 1) // 2
+    marks[reach, reach] = _SEEN_FREE
     count = 1
     # Window rows and columns that bound every mark: along a ray both coordinates move
     # one way, so its last cell, with the sensor's, bounds the cells it saw.
@@ -106,9 +109,9 @@ def _walk(  # noqa: PLR0917  # numba kernels take no keyword-only arguments
         k_y = 0
         off_x = 0
         off_y = 0
+        t_x = t0_x + 0.0 * dt_x
+        t_y = t0_y + 0.0 * dt_y
         while True:
-            t_x = t0_x + float(k_x) * dt_x
-            t_y = t0_y + float(k_y) * dt_y
             if t_y <= t_x:  # a horizontal grid line first (also at a tie)
                 if t_y > range_cells:
                     break
@@ -116,6 +119,7 @@ def _walk(  # noqa: PLR0917  # numba kernels take no keyword-only arguments
                 off_y = step_y * k_y
                 before = float(math.ceil((t_y - t0_x) / dt_x))
                 off_x = step_x * int(min(max(before, 0.0), float(n_k)))
+                t_y = t0_y + float(k_y) * dt_y
             else:
                 if t_x > range_cells:
                     break
@@ -123,6 +127,7 @@ def _walk(  # noqa: PLR0917  # numba kernels take no keyword-only arguments
                 off_x = step_x * k_x
                 before = float(math.floor((t_x - t0_y) / dt_y)) + 1.0
                 off_y = step_y * int(min(max(before, 0.0), float(n_k)))
+                t_x = t0_x + float(k_x) * dt_x
             ix, iy = ix0 + off_x, iy0 + off_y
             value = cells[iy, ix] if 0 <= ix < width and 0 <= iy < height else UNKNOWN
             if value != FREE:
@@ -131,13 +136,13 @@ def _walk(  # noqa: PLR0917  # numba kernels take no keyword-only arguments
                     # no ray passes it); an unknown one is not seen, and only widens the
                     # bounds below by a cell.
                     row, col = reach + off_y, reach + off_x
-                    if window[row, col] == _NONE:
-                        window[row, col] = _SEEN_OCCUPIED
+                    if marks[row, col] == _NONE:
+                        marks[row, col] = _SEEN_OCCUPIED
                         count += 1
                 break
             row, col = reach + off_y, reach + off_x
-            if window[row, col] == _NONE:
-                window[row, col] = _SEEN_FREE
+            if marks[row, col] == _NONE:
+                marks[row, col] = _SEEN_FREE
                 count += 1
         row, col = reach + off_y, reach + off_x
         row_min = min(row_min, row)
@@ -145,17 +150,21 @@ def _walk(  # noqa: PLR0917  # numba kernels take no keyword-only arguments
         col_min = min(col_min, col)
         col_max = max(col_max, col)
 
-    # Read the marks back in row-major order (sorted and unique) and clear them.
-    seen = np.empty(count, dtype=np.int64)
-    values = np.empty(count, dtype=np.int8)
+    # Read the marks back in row-major order (sorted and unique) and clear them, a word of
+    # eight marks at a time: most of the bounding box is not seen.
+    # Room for the seven writes past the last cell that a word's branchless loop makes.
+    seen = np.empty(count + 7, dtype=np.int64)
+    values = np.empty(count + 7, dtype=np.int8)
     n = 0
     for row in range(row_min, row_max + 1):
         flat = (iy0 - reach + row) * width + ix0 - reach
-        for col in range(col_min, col_max + 1):
-            mark = window[row, col]
-            if mark != _NONE:
+        for word in range(col_min // 8, col_max // 8 + 1):
+            if words[row, word] == 0:
+                continue
+            for col in range(8 * word, 8 * word + 8):
+                mark = marks[row, col]
                 seen[n] = flat + col
                 values[n] = FREE if mark == _SEEN_FREE else OCCUPIED
-                window[row, col] = _NONE
-                n += 1
-    return seen, values
+                n += mark != _NONE
+            words[row, word] = 0
+    return seen[:count], values[:count]
