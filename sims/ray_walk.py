@@ -10,10 +10,12 @@ crossing, symmetrically, the row steps ``m + 1`` times and the column counts the
 crossings before it, ``ceil((t - tMaxX) / tDeltaX)``; both counts are clipped to
 ``[0, ceil(range) + 1]``. Every cell comes from these formulas, not from a stepped index, so
 the walk sees exactly the cells of the vectorised walk of every crossing that the
-simulations were recorded with, bit for bit: a ray takes its crossings in order of ``t``
-(the horizontal one first at a tie), passes free cells, and stops at its range or at the
-first cell that is not free (an occupied one is seen, an unknown one or one off the grid is
-not).
+simulations were recorded with, bit for bit: a ray passes free cells in order of ``t`` (the
+horizontal crossing first at a tie) and stops at its range or at the first cell that is not
+free (an occupied one is seen, an unknown one or one off the grid is not). The kernel takes
+each axis's crossings alone, which is the same walk: the vertical lines up to their first
+block, then the horizontal lines up to that distance or their own first block; whichever
+comes first ends the ray.
 
 The walk is one numba kernel (compiled on the first call and cached on disk, no fastmath, so
 every float operation is the IEEE one numpy does) that releases the GIL: the agents of a
@@ -89,12 +91,17 @@ def _walk(  # noqa: PLR0917  # numba kernels take no keyword-only arguments
     fx, fy = math.floor(gx), math.floor(gy)
     ix0, iy0 = int(fx), int(fy)
     marks = words.view(np.int8)  # a word's marks are its eight bytes
+    stride = marks.shape[1]  # of a row of marks
+    flat_marks = marks.ravel()
     reach = (words.shape[0] - 1) // 2
     marks[reach, reach] = _SEEN_FREE
     count = 1
     # Window rows and columns that bound every mark: along a ray both coordinates move
-    # one way, so its last cell, with the sensor's, bounds the cells it saw.
+    # one way, so its last cells, with the sensor's, bound the cells it saw.
     row_min = row_max = col_min = col_max = reach
+    # The window cells and distances of a ray's free vertical-line crossings.
+    x_cells = np.empty(n_k + 1, dtype=np.int64)
+    x_t = np.empty(n_k + 1, dtype=np.float64)
     for ray in range(len(cos)):
         dx, dy = cos[ray], sin[ray]
         step_x = -1 if dx < 0 else 1
@@ -105,50 +112,70 @@ def _walk(  # noqa: PLR0917  # numba kernels take no keyword-only arguments
         t0_y = ((gy - fy) if dy < 0 else (fy + 1.0 - gy)) / mag_y
         dt_x = 1.0 / mag_x
         dt_y = 1.0 / mag_y
-        k_x = 0
-        k_y = 0
-        off_x = 0
-        off_y = 0
-        t_x = t0_x + 0.0 * dt_x
-        t_y = t0_y + 0.0 * dt_y
-        while True:
-            if t_y <= t_x:  # a horizontal grid line first (also at a tie)
-                if t_y > range_cells:
-                    break
-                k_y += 1
-                off_y = step_y * k_y
-                before = float(math.ceil((t_y - t0_x) / dt_x))
-                off_x = step_x * int(min(max(before, 0.0), float(n_k)))
-                t_y = t0_y + float(k_y) * dt_y
-            else:
-                if t_x > range_cells:
-                    break
-                k_x += 1
-                off_x = step_x * k_x
-                before = float(math.floor((t_x - t0_y) / dt_y)) + 1.0
-                off_y = step_y * int(min(max(before, 0.0), float(n_k)))
-                t_x = t0_x + float(k_x) * dt_x
+
+        # Each axis's crossings alone, in order (no branch on which axis comes next, which
+        # follows no pattern a branch predictor learns). First the vertical lines up to
+        # their first block (first_x) or the range; the cells before it are kept.
+        first_x = math.inf
+        hit_x = -1
+        n_x = 0
+        for k in range(n_k):
+            t = t0_x + float(k) * dt_x
+            if t > range_cells:
+                break
+            off_x = step_x * (k + 1)
+            off_y = step_y * min(max(math.floor((t - t0_y) / dt_y) + 1, 0), n_k)
             ix, iy = ix0 + off_x, iy0 + off_y
             value = cells[iy, ix] if 0 <= ix < width and 0 <= iy < height else UNKNOWN
+            at = (reach + off_y) * stride + reach + off_x
             if value != FREE:
-                if value == OCCUPIED:
-                    # The cell that stops the ray is seen occupied (never also seen free:
-                    # no ray passes it); an unknown one is not seen, and only widens the
-                    # bounds below by a cell.
-                    row, col = reach + off_y, reach + off_x
-                    if marks[row, col] == _NONE:
-                        marks[row, col] = _SEEN_OCCUPIED
-                        count += 1
+                first_x = t
+                hit_x = at if value == OCCUPIED else -1
                 break
-            row, col = reach + off_y, reach + off_x
-            if marks[row, col] == _NONE:
-                marks[row, col] = _SEEN_FREE
-                count += 1
-        row, col = reach + off_y, reach + off_x
-        row_min = min(row_min, row)
-        row_max = max(row_max, row)
-        col_min = min(col_min, col)
-        col_max = max(col_max, col)
+            x_cells[n_x] = at
+            x_t[n_x] = t
+            n_x += 1
+
+        # Then the horizontal lines up to first_x (a tie goes to the horizontal line): each
+        # is seen unless it blocks, which makes its distance the ray's end.
+        limit = min(range_cells, first_x)
+        t_block = first_x
+        hit = hit_x
+        last = reach * stride + reach
+        for k in range(n_k):
+            t = t0_y + float(k) * dt_y
+            if t > limit:
+                break
+            off_y = step_y * (k + 1)
+            off_x = step_x * min(max(math.ceil((t - t0_x) / dt_x), 0), n_k)
+            ix, iy = ix0 + off_x, iy0 + off_y
+            value = cells[iy, ix] if 0 <= ix < width and 0 <= iy < height else UNKNOWN
+            at = (reach + off_y) * stride + reach + off_x
+            if value != FREE:
+                t_block = t
+                hit = at if value == OCCUPIED else -1
+                break
+            count += flat_marks[at] == _NONE
+            flat_marks[at] = _SEEN_FREE
+            last = at
+        # The vertical-line cells before the block are seen; the stopping cell if occupied
+        # (never also seen free: no ray passes it).
+        n_seen = n_x
+        while n_seen > 0 and x_t[n_seen - 1] >= t_block:
+            n_seen -= 1
+        for i in range(n_seen):
+            at = x_cells[i]
+            count += flat_marks[at] == _NONE
+            flat_marks[at] = _SEEN_FREE
+        if hit >= 0:
+            count += flat_marks[hit] == _NONE
+            flat_marks[hit] = _SEEN_OCCUPIED
+        for at in (last, x_cells[n_seen - 1] if n_seen > 0 else last, hit if hit >= 0 else last):
+            row, col = divmod(at, stride)
+            row_min = min(row_min, row)
+            row_max = max(row_max, row)
+            col_min = min(col_min, col)
+            col_max = max(col_max, col)
 
     # Read the marks back in row-major order (sorted and unique) and clear them, a word of
     # eight marks at a time: most of the bounding box is not seen.
