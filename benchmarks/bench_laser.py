@@ -5,9 +5,9 @@ measured in the same run on the same poses: free cells of a warehouse of ``--cel
 (``bench_scale.warehouse``, 0.03 m, so 268 crossings per axis of an 8 m ray; default 1.7 M
 cells) and of every built-in world, with random headings, the default laser (8 m, 360 rays).
 Both scanners run in turn on each pose set, ``--repeat`` times; the table holds the median
-milliseconds per scan (CPU time of this process: user and kernel) and their ratio. Every
-scan's cells are compared with the walk of every crossing (``tests/sims/laser_oracle.py``),
-and a mismatch stops the benchmark. The compile of the first call is not timed.
+milliseconds per scan (CPU time of this process: user and kernel) and their ratio. Both
+walks' cells are compared with the walk of every crossing (``tests/sims/laser_oracle.py``)
+on every pose, and a mismatch stops the benchmark. The first call's compile is not timed.
 
 Last, the warehouse poses are scanned through one scanner by one thread and then split
 between two threads: the compiled walk releases the GIL, so on two idle cores the two
@@ -69,9 +69,13 @@ def compare(name: str, truth: OccupancyMap, poses: list[Pose], repeat: int) -> N
         ReferenceScanner(LaserConfig()),
     )
     for pose in poses:
-        got, want = ours.scan(truth, *pose), full.scan(truth, *pose)
-        if not (np.array_equal(got[0], want[0]) and np.array_equal(got[1], want[1])):
-            raise SystemExit(f"{name}: cells differ from the full walk at pose {pose}")
+        want = full.scan(truth, *pose)
+        for walk, got in (
+            ("compiled", ours.scan(truth, *pose)),
+            ("staged", staged.scan(truth, *pose)),
+        ):
+            if not (np.array_equal(got[0], want[0]) and np.array_equal(got[1], want[1])):
+                raise SystemExit(f"{name}: the {walk} walk's cells differ at pose {pose}")
     times: dict[str, list[float]] = {"compiled": [], "staged": []}
     for _ in range(repeat):
         times["staged"].append(time_scans(staged.scan, truth, poses))

@@ -1,4 +1,4 @@
-"""The staged laser walk (sims.ray_walk) against the walk of every crossing it replaced."""
+"""The compiled laser walk (sims.ray_walk) against the walk of every crossing it replaced."""
 
 from __future__ import annotations
 
@@ -50,7 +50,7 @@ def random_grid(
 def test_matches_the_full_walk_on_random_grids(
     seed: int, free_share: float, range_m: float, step_deg: float, yaw: float
 ) -> None:
-    """On random grids and poses the staged walk reports exactly the full walk's cells."""
+    """On random grids and poses the compiled walk reports exactly the full walk's cells."""
     rng = np.random.default_rng(seed)
     cells = random_grid(rng, free_share, (int(rng.integers(3, 90)), int(rng.integers(3, 90))))
     geometry = GridGeometry(
@@ -140,6 +140,34 @@ def test_threads_sharing_a_scanner_see_what_one_thread_sees() -> None:
     assert sorted(got) == [0, 1, 2, 3]
     for results in got.values():
         for result, expected in zip(results, want, strict=True):
+            assert_same(result, expected)
+
+
+def test_threads_scanning_at_once_see_what_the_full_walk_sees() -> None:
+    """Two threads scanning a built-in house at once (the walk releases the GIL) each
+    get the full walk's cells."""
+    truth = load_world("aws_small_house")
+    free = np.argwhere(truth.cells == FREE)
+    rng = np.random.default_rng(13)
+    poses = [(*truth.geometry.cell_to_world(int(ix), int(iy)), float(rng.uniform(-3, 3)))
+             for iy, ix in free[rng.choice(len(free), size=40, replace=False)]]  # fmt: skip
+    scanner = LaserScanner(LaserConfig())
+    want = [reference_scan(truth, scanner.config, *pose) for pose in poses]
+    got: dict[int, list[Scan]] = {}
+    start = threading.Barrier(2)
+
+    def run(worker: int) -> None:
+        start.wait(timeout=60)
+        got[worker] = [scanner.scan(truth, *pose) for pose in poses[worker::2]]
+
+    threads = [threading.Thread(target=run, args=(w,)) for w in range(2)]
+    for thread in threads:
+        thread.start()
+    for thread in threads:
+        thread.join(timeout=60)
+    assert sorted(got) == [0, 1]
+    for worker, results in got.items():
+        for result, expected in zip(results, want[worker::2], strict=True):
             assert_same(result, expected)
 
 
