@@ -92,7 +92,7 @@ def _walk(  # noqa: PLR0917  # numba kernels take no keyword-only arguments
     ix0, iy0 = int(fx), int(fy)
     marks = words.view(np.int8)  # a word's marks are its eight bytes
     stride = marks.shape[1]  # of a row of marks
-    flat_marks = marks.ravel()
+    flat_marks = marks.reshape(marks.size)  # a view: the marks are C-contiguous
     reach = (words.shape[0] - 1) // 2
     marks[reach, reach] = _SEEN_FREE
     count = 1
