@@ -151,7 +151,11 @@ def test_bad_messages_are_counted_and_change_nothing(tmp_path: Path) -> None:
 def test_killed_agent_is_dropped_and_a_restart_rejoins(tmp_path: Path) -> None:
     """SIGKILL an agent mid-run: the coordinator drops it within the lease and goes on; the
     same id restarted rejoins; the final map holds every cell it mapped before dying."""
-    scenario = ExploreScenario(world="room_with_corner", ugvs=2, seed=2, fleet="faults")
+    # Short drives (~280 iterations): the run must outlast a restart (a new Python process,
+    # ~1.5-2 s) with work left for it; at 5 m drives one UGV finished it first.
+    scenario = ExploreScenario(
+        world="room_with_corner", ugvs=2, seed=2, fleet="faults", horizon_m=0.5
+    )
     starts = resolve_starts(scenario, load_world(scenario.world))
     endpoint = free_loopback_endpoint()
     result_path = tmp_path / "result.npz"
