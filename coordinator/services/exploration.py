@@ -345,6 +345,8 @@ class ExplorationCoordinator:
                 wait_s = self.config.partition_timeout_s
                 if not work and self.stand_in and self.stand_in.waited(self.loop.pump, wait_s):
                     break  # a stand-in hands back: the centre plans the rest
+                if not work and self.stand_in is None and self.waits.await_absent(stopped):
+                    continue  # an agent that was cut off is back, with its map
                 if not work:
                     completed = True
                     self._ending = ("completed", "")

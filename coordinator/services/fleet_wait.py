@@ -15,6 +15,7 @@ from coordinator.errors import CoordinatorError
 from coordinator.services.admission import Admission, AgentRecord
 from coordinator.services.config import CoordinatorConfig
 from coordinator.services.map_upkeep import MapUpkeep
+from protocol.keys import natural_key
 from protocol.loop import Clock, OwnerLoop
 
 __all__ = ["FleetWait"]
@@ -122,6 +123,38 @@ class FleetWait:
         elif not stopped():
             log.warning("no agent came back within %.0f s: stopping", timeout)
         return robots
+
+    def absent(self) -> list[str]:
+        """Admitted agents that are gone or not ready now (cut off, hung, killed)."""
+        live = {r.agent_id for r in self.live()}
+        away = [a for a, r in self.admission.records.items() if r.epoch >= 0 and a not in live]
+        return sorted(away, key=natural_key)
+
+    def await_absent(self, stopped: Callable[[], bool]) -> bool:
+        """Nothing reachable is left, but admitted agents are away: wait up to
+        ``partition_timeout_s`` for one of them to come back, since a cut-off agent's map may
+        hold cells (and frontiers) the fused map lacks; whether one did."""
+        away = self.absent()
+        if not away:
+            return False
+        timeout = self.config.partition_timeout_s
+        log.warning(
+            "nothing reachable is left, but %s %s away: waiting up to %.0f s for them before "
+            "ending the run",
+            ", ".join(away),
+            "is" if len(away) == 1 else "are",
+            timeout,
+        )
+
+        def back() -> list[str]:
+            return [r.agent_id for r in self.live() if r.agent_id in away]
+
+        if self.loop.pump(lambda: bool(back()) or stopped(), timeout) and back():
+            log.warning("%s back: planning again", ", ".join(back()))
+            return True
+        if not stopped():
+            log.warning("none came back within %.0f s: ending the run", timeout)
+        return False
 
     def mavs_gone(self) -> bool:
         """Whether MAVs were admitted and every one of them is gone (or not ready)."""

@@ -354,6 +354,28 @@ def test_with_no_live_agent_the_run_waits_for_one_to_come_back() -> None:
     assert [r.agent_id for r in coord._await_return(lambda: False)] == ["u1"]
 
 
+def test_with_nothing_reachable_the_run_waits_for_agents_that_are_away() -> None:
+    """An admitted agent is away (cut off, hung) when nothing reachable is left: the run
+    waits up to partition_timeout_s for it (its map may hold what the fused map lacks), and
+    plans again if it comes back; with nobody away it does not wait."""
+    port = FakePort()
+    coord = _handshake(port, partition_timeout_s=0.2)
+    assert not coord.waits.await_absent(lambda: False)
+    port.join("tandem/f/alive/agent/u1/za")
+    port.deliver("tandem/f/agent/u1/status", _status(3, "za"))
+    coord.loop.drain()
+    assert coord.waits.absent() == []
+    port.leave("tandem/f/alive/agent/u1/za")
+    coord.loop.drain()
+    assert coord.waits.absent() == ["u1"]
+    started = time.monotonic()
+    assert not coord.waits.await_absent(lambda: False)
+    assert time.monotonic() - started >= 0.2
+    port.join("tandem/f/alive/agent/u1/za")
+    port.deliver("tandem/f/agent/u1/status", _status(3, "za"))
+    assert coord.waits.await_absent(lambda: False)
+
+
 def test_a_flood_past_a_gap_is_bounded_and_asks_for_a_resync() -> None:
     """Deltas past a gap beyond the held cap are dropped and the sender's map is resynced
     at the next iteration instead of being held."""
