@@ -2,7 +2,9 @@
 
 DESIGN.md "Bus": a run starts when the expected agents have joined (or fails saying who was
 refused); when no agent is live (a router restart cuts everyone off) the coordinator waits
-up to ``partition_timeout_s`` for them to return instead of stopping; and when the floor is
+up to ``partition_timeout_s`` for them to return instead of stopping; when nothing reachable
+is left while admitted agents are away (a team cut off), it waits as long for them before
+ending the run, since their maps may hold what the fused map lacks; and when the floor is
 done while the elevated layer is not and every MAV is gone, it waits as long for a MAV.
 """
 
