@@ -178,23 +178,16 @@ def _best_merge(labels: IntArray, conn: IntArray, k: int) -> tuple[int, tuple[in
     own = conn[np.arange(n), labels]
     between = np.zeros((k, k), dtype=np.int64)
     np.add.at(between, labels, conn)
+    # Per part, the least of a per-vertex cost and the lowest vertex that has it (argmin's
+    # first minimum): vertices sorted by part, then by index; every part is non-empty.
+    order = np.lexsort((np.arange(n), labels))
+    starts = np.searchsorted(labels[order], np.arange(k))
     # Inside: for u in part x merged with part y the cost is own[u] + conn[u, y].
-    inside = np.full((k, k), never, dtype=np.int64)
-    inside_who = np.zeros((k, k), dtype=np.int64)
-    cost_in = own[:, None] + conn
-    for part in range(k):
-        idx = np.flatnonzero(labels == part)
-        pick = idx[np.argmin(cost_in[idx], axis=0)]
-        inside[part] = cost_in[pick, np.arange(k)]
-        inside_who[part] = pick
+    inside, inside_who = _part_minima(own[:, None] + conn, order, starts, labels)
     # Outside: the cheapest vertex of each part of >= 2, and the best part that is not a, b.
     cheap = np.where(sizes[labels] >= 2, own, never)
-    cheapest = np.full(k, never, dtype=np.int64)
-    cheapest_who = np.zeros(k, dtype=np.int64)
-    for c in range(k):
-        idx = np.flatnonzero(labels == c)
-        j = idx[int(np.argmin(cheap[idx]))]
-        cheapest[c], cheapest_who[c] = cheap[j], j
+    least, least_who = _part_minima(cheap[:, None], order, starts, labels)
+    cheapest, cheapest_who = least[:, 0], least_who[:, 0]
     ranked = np.argsort(cheapest, kind="stable")[: min(3, k)]
     a_idx, b_idx = np.triu_indices(k, k=1)
     best_cost = np.full(len(a_idx), never, dtype=np.int64)
@@ -212,3 +205,16 @@ def _best_merge(labels: IntArray, conn: IntArray, k: int) -> tuple[int, tuple[in
         return 0, (-1, -1), -1
     i = int(np.argmax(gains))
     return int(gains[i]), (int(a_idx[i]), int(b_idx[i])), int(best_who[i])
+
+
+def _part_minima(
+    cost: IntArray, order: IntArray, starts: IntArray, labels: IntArray
+) -> tuple[IntArray, IntArray]:
+    """``(k, m)`` least ``cost[u, c]`` over the vertices ``u`` of each part, and the lowest
+    such ``u``: ``order`` sorts the vertices by part then index, ``starts`` is where each
+    part begins in it."""
+    ranked = cost[order]
+    least = np.minimum.reduceat(ranked, starts, axis=0)
+    first = np.where(ranked == least[labels[order]], np.arange(len(order))[:, None], len(order))
+    who: IntArray = order[np.minimum.reduceat(first, starts, axis=0)]
+    return least, who

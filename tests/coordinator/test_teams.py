@@ -343,3 +343,24 @@ def test_assignment_checks_itself_and_serialises() -> None:
     teams = form_teams(_graph([[0, 0], [50, 0]]), {"m0": "u1"}, AUTO)
     assert teams.to_dict()["teams"] == {"0": ["u0"], "1": ["u1", "m0"]}
     assert teams.to_dict()["reason"] == "auto k"
+
+
+def test_part_minima_are_argmins_first_minimum_per_part() -> None:
+    """The vectorised per-part minima give what a loop of argmin over each part gives (the
+    lowest vertex among ties), on random labels and costs with many ties."""
+    from coordinator.team_partition import _part_minima
+
+    rng = np.random.default_rng(5)
+    for _ in range(300):
+        n = int(rng.integers(2, 40))
+        k = int(rng.integers(1, n + 1))
+        labels = rng.integers(0, k, n)
+        labels[:k] = np.arange(k)
+        cost = rng.integers(0, 4, (n, int(rng.integers(1, 6))))
+        order = np.lexsort((np.arange(n), labels))
+        least, who = _part_minima(cost, order, np.searchsorted(labels[order], np.arange(k)), labels)
+        for part in range(k):
+            idx = np.flatnonzero(labels == part)
+            pick = idx[np.argmin(cost[idx], axis=0)]
+            assert np.array_equal(who[part], pick)
+            assert np.array_equal(least[part], cost[pick, np.arange(cost.shape[1])])
