@@ -33,6 +33,16 @@ ROUTER_PORT: Final = 7447
 LOCAL_ROUTER: Final = f"tcp/127.0.0.1:{ROUTER_PORT}"
 
 
+#: Host b's router retries its link to a every 0.25-0.5 s; Zenoh's defaults back off to 4 s,
+#: and the cut-off team then came back ~8 s after the link, by when it had explored all it
+#: could reach and had nothing left to drive (a field deployment would shorten them too).
+ROUTER_B_RETRY: Final = {
+    "connect": {
+        "retry": {"period_init_ms": 250, "period_max_ms": 500, "period_increase_factor": 1.5}
+    }
+}
+
+
 @dataclass(frozen=True, slots=True, kw_only=True)
 class Scenario:
     """What runs where, and the faults on the link between the hosts."""
@@ -256,6 +266,8 @@ def run_two_hosts(hosts: HostPair, procs: Processes, scenario: Scenario) -> Obse
     hosts.add_loss(scenario.loss_percent)
     hosts.limit_bandwidth(scenario.rate)
     lease = ["--lease-s", repr(scenario.router_lease_s)]
+    retry = folder / "router-b.json5"
+    retry.write_text(json.dumps(ROUTER_B_RETRY), encoding="utf-8")
     procs.start(
         "router-a", hosts.a, "cli.router",
         ["--id", "router-a", "-l", f"tcp/0.0.0.0:{ROUTER_PORT}", *lease],
@@ -265,7 +277,7 @@ def run_two_hosts(hosts: HostPair, procs: Processes, scenario: Scenario) -> Obse
         "router-b", hosts.b, "cli.router",
         [
             "--id", "router-b", "-l", LOCAL_ROUTER,
-            "-e", f"tcp/{hosts.a.address}:{ROUTER_PORT}", *lease,
+            "-e", f"tcp/{hosts.a.address}:{ROUTER_PORT}", *lease, "-c", str(retry),
         ],
     )  # fmt: skip
     _until(lambda: "session up" in procs.log("router-b"), 60, "host b's router")
