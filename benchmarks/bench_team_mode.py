@@ -456,7 +456,7 @@ def main() -> None:
         description=__doc__.splitlines()[0] if __doc__ else None,
         formatter_class=argparse.ArgumentDefaultsHelpFormatter,
     )
-    parser.add_argument("--iterations", type=int, default=7, help="(a): instances timed")
+    parser.add_argument("--iterations", type=int, default=15, help="(a): instances timed")
     parser.add_argument(
         "--worlds",
         default="corridor,loop_with_corridor,room_with_corner",

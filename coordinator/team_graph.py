@@ -251,16 +251,19 @@ def guess_team_count(distances_m: FloatArray, split_distance_m: float) -> int:
     i, j = np.unravel_index(int(np.argmax(np.triu(distances_m, k=1))), distances_m.shape)
     if not distances_m[i, j] > split_distance_m:
         return 1
-    chosen = [int(i), int(j)]
+    taken = np.zeros(n, dtype=bool)
+    taken[[i, j]] = True
+    count = 2
     nearest_chosen = np.minimum(distances_m[i], distances_m[j])
-    while len(chosen) < n:
-        far = np.where(np.isin(np.arange(n), chosen), -np.inf, nearest_chosen)
+    while count < n:
+        far = np.where(taken, -np.inf, nearest_chosen)
         v = int(np.argmax(far))
         if not far[v] > split_distance_m:
             break
-        chosen.append(v)
+        taken[v] = True
+        count += 1
         nearest_chosen = np.minimum(nearest_chosen, distances_m[v])
-    return len(chosen)
+    return count
 
 
 def edge_weights(distances_m: FloatArray, length_scale_m: float = 1.0) -> FloatArray:

@@ -7,6 +7,7 @@ cutting off one vertex. docs/teams.md has why and the measured gap to the optimu
 
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import dataclass
 from typing import Any, Protocol
@@ -189,7 +190,7 @@ def _best_merge(labels: IntArray, conn: IntArray, k: int) -> tuple[int, tuple[in
     least, least_who = _part_minima(cheap[:, None], order, starts, labels)
     cheapest, cheapest_who = least[:, 0], least_who[:, 0]
     ranked = np.argsort(cheapest, kind="stable")[: min(3, k)]
-    a_idx, b_idx = np.triu_indices(k, k=1)
+    a_idx, b_idx = _pairs(k)
     best_cost = np.full(len(a_idx), never, dtype=np.int64)
     best_who = np.full(len(a_idx), -1, dtype=np.int64)
     for c in ranked[::-1]:  # the best-ranked part not in the pair wins: assigned last
@@ -205,6 +206,14 @@ def _best_merge(labels: IntArray, conn: IntArray, k: int) -> tuple[int, tuple[in
         return 0, (-1, -1), -1
     i = int(np.argmax(gains))
     return int(gains[i]), (int(a_idx[i]), int(b_idx[i])), int(best_who[i])
+
+
+@functools.lru_cache(maxsize=64)
+def _pairs(k: int) -> tuple[IntArray, IntArray]:
+    """The part pairs ``a < b`` of ``k`` parts (read-only: shared between calls)."""
+    a, b = np.triu_indices(k, k=1)
+    a.flags.writeable = b.flags.writeable = False
+    return a, b
 
 
 def _part_minima(
