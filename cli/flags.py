@@ -158,7 +158,7 @@ def add_config_file(parser: argparse.ArgumentParser, config_class: str) -> None:
     parser.add_argument(
         "--config",
         action=ConfigFile,
-        help=f"a {config_class} TOML file; flags given on the command line override it",
+        help=f"a TOML file of {config_class} settings; flags given on the command line override it",
     )
 
 
