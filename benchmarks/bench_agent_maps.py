@@ -30,6 +30,7 @@ from pathlib import Path
 
 import numpy as np
 import numpy.typing as npt
+from bench_args import at_least
 
 from gridmap.coarse_planner import CoarsePathPlanner
 from gridmap.paths import path_blocked_in
@@ -117,10 +118,12 @@ def main() -> None:
     parser = argparse.ArgumentParser(
         description=__doc__, formatter_class=argparse.ArgumentDefaultsHelpFormatter
     )
-    parser.add_argument("--cells", type=int, default=1_700_000, help="warehouse cells")
-    parser.add_argument("--paths", type=int, default=40, help="paths checked per repeat")
-    parser.add_argument("--repeat", type=int, default=5, help="alternating old/new repeats")
-    parser.add_argument("--seed", type=int, default=0, help="seed of starts, goals, reveals")
+    parser.add_argument("--cells", type=at_least(1), default=1_700_000, help="warehouse cells")
+    parser.add_argument("--paths", type=at_least(1), default=40, help="paths checked per repeat")
+    parser.add_argument("--repeat", type=at_least(1), default=5, help="alternating old/new repeats")
+    parser.add_argument(
+        "--seed", type=at_least(0), default=0, help="seed of starts, goals, reveals"
+    )
     args = parser.parse_args()
     sys.path.insert(0, str(Path(__file__).resolve().parent))
     from bench_scale import warehouse

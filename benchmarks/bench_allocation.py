@@ -36,6 +36,7 @@ from sims.worlds import DEMO_WORLD
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 import bench_ip  # a sibling script, not a package: found through the path above
+from bench_args import at_least
 
 #: Issue 10's budgets.
 IP_BUDGET_MS = 50.0
@@ -125,11 +126,17 @@ def main(argv: list[str] | None = None) -> int:
     )
     parser.add_argument("--worlds", default="small_house_desks,bookstore_desks,office_desks")
     parser.add_argument("--ugv", default="2..6", help="UGV counts (N, A..B or a comma list)")
-    parser.add_argument("--mav", type=int, default=2, help="MAVs per run")
-    parser.add_argument("--runs", type=int, default=10, help="seeded start poses per setting")
-    parser.add_argument("--jobs", type=int, default=os.cpu_count() or 1, help="worker processes")
-    parser.add_argument("--ip-instances", type=int, default=30, help="bench_ip instances")
-    parser.add_argument("--timing-runs", type=int, default=3, help="seeds of the iteration timing")
+    parser.add_argument("--mav", type=at_least(0), default=2, help="MAVs per run")
+    parser.add_argument(
+        "--runs", type=at_least(1), default=10, help="seeded start poses per setting"
+    )
+    parser.add_argument(
+        "--jobs", type=at_least(1), default=os.cpu_count() or 1, help="worker processes"
+    )
+    parser.add_argument("--ip-instances", type=at_least(1), default=30, help="bench_ip instances")
+    parser.add_argument(
+        "--timing-runs", type=at_least(1), default=3, help="seeds of the iteration timing"
+    )
     parser.add_argument("--out", type=Path, default=None, help="also write the CSV tables here")
     parser.add_argument("--skip-quality", action="store_true", help="timing only")
     parser.add_argument("--skip-timing", action="store_true", help="quality only")

@@ -30,6 +30,8 @@ from contextlib import contextmanager
 from pathlib import Path
 from typing import Any
 
+from bench_args import at_least
+
 from coordinator.exploration import ExplorationConfig
 from gridmap.map_server import save_map
 from sims.explore import explore
@@ -194,17 +196,17 @@ def main() -> None:
         description=__doc__, formatter_class=argparse.ArgumentDefaultsHelpFormatter
     )
     parser.add_argument("--world", default=DEFAULT_WORLD, help="world of the default mode")
-    parser.add_argument("--ugv", type=int, default=3, help="UGVs per run")
-    parser.add_argument("--seed", type=int, default=0, help="scenario seed")
+    parser.add_argument("--ugv", type=at_least(1), default=3, help="UGVs per run")
+    parser.add_argument("--seed", type=at_least(0), default=0, help="scenario seed")
     parser.add_argument("--worlds", action="store_true", help="every world x seed, both planners")
-    parser.add_argument("--seeds", type=int, default=5, help="seeds 0..N-1 in --worlds")
+    parser.add_argument("--seeds", type=at_least(1), default=5, help="seeds 0..N-1 in --worlds")
     parser.add_argument("--measure-exact", action="store_true",
                         help="in --worlds, run the exact planner too instead of reading the "
                         "recorded baseline")  # fmt: skip
-    parser.add_argument("--warehouse", type=int, default=0, help="cells of a warehouse map")
-    parser.add_argument("--exact-iterations", type=int, default=15,
+    parser.add_argument("--warehouse", type=at_least(0), default=0, help="cells of a warehouse map")
+    parser.add_argument("--exact-iterations", type=at_least(1), default=15,
                         help="iterations of the exact planner on the warehouse")  # fmt: skip
-    parser.add_argument("--repeat", type=int, default=1, help="interleaved repeats")
+    parser.add_argument("--repeat", type=at_least(1), default=1, help="interleaved repeats")
     args = parser.parse_args()
     if args.worlds:
         every_world(args)

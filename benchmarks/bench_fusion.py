@@ -13,6 +13,7 @@ import argparse
 import time
 
 import numpy as np
+from bench_args import at_least
 
 from gridmap.replica import MapReplica
 from protocol import codec
@@ -23,7 +24,7 @@ from protocol.messages import MapDelta
 def main() -> None:
     """Print cell updates per second for several delta sizes."""
     parser = argparse.ArgumentParser(description=__doc__)
-    parser.add_argument("--total-cells", type=int, default=40_000_000)
+    parser.add_argument("--total-cells", type=at_least(1), default=40_000_000)
     args = parser.parse_args()
     geometry = GridGeometry(width=4000, height=4000, resolution_m=0.05)
     rng = np.random.default_rng(0)

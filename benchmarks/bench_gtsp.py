@@ -32,6 +32,7 @@ from collections.abc import Callable
 from pathlib import Path
 
 import numpy as np
+from bench_args import at_least, positive_s
 
 from coordinator.watchman import (
     DepotMode,
@@ -194,9 +195,9 @@ def proofs(limit_s: float) -> None:
 def main() -> None:
     """Run the sections."""
     ap = argparse.ArgumentParser(description=__doc__)
-    ap.add_argument("--time", type=float, default=5.0, help="wall time per heuristic solve, s")
-    ap.add_argument("--seeds", type=int, default=1, help="seeds per instance")
-    ap.add_argument("--exact-limit", type=float, default=30.0, help="exact solver limit, s")
+    ap.add_argument("--time", type=positive_s, default=5.0, help="wall time per heuristic solve, s")
+    ap.add_argument("--seeds", type=at_least(1), default=1, help="seeds per instance")
+    ap.add_argument("--exact-limit", type=positive_s, default=30.0, help="exact solver limit, s")
     ap.add_argument("--skip-gtsplib", action="store_true")
     ap.add_argument("--skip-synthetic", action="store_true")
     ap.add_argument("--skip-watchman", action="store_true")

@@ -19,6 +19,7 @@ import argparse
 import statistics
 
 import numpy as np
+from bench_args import at_least
 
 from coordinator.allocation import (
     AllocationProblem,
@@ -173,9 +174,13 @@ def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(
         description=__doc__, formatter_class=argparse.ArgumentDefaultsHelpFormatter
     )
-    parser.add_argument("--instances", type=int, default=30, help="seeded instances per team")
-    parser.add_argument("--cvxpy", type=int, default=10, help="instances also solved by cvxpy")
-    parser.add_argument("--seed", type=int, default=0, help="generator seed")
+    parser.add_argument(
+        "--instances", type=at_least(1), default=30, help="seeded instances per team"
+    )
+    parser.add_argument(
+        "--cvxpy", type=at_least(0), default=10, help="instances also solved by cvxpy"
+    )
+    parser.add_argument("--seed", type=at_least(0), default=0, help="generator seed")
     args = parser.parse_args(argv)
     rng = np.random.default_rng(args.seed)
     teams = [

@@ -28,6 +28,7 @@ import time
 from pathlib import Path
 
 import numpy as np
+from bench_args import at_least
 
 from gridmap.occupancy import OccupancyMap
 from protocol.grid import FREE
@@ -120,10 +121,12 @@ def main() -> None:
     parser = argparse.ArgumentParser(
         description=__doc__, formatter_class=argparse.ArgumentDefaultsHelpFormatter
     )
-    parser.add_argument("--cells", type=int, default=1_700_000, help="warehouse size in cells")
-    parser.add_argument("--poses", type=int, default=300, help="poses per map")
-    parser.add_argument("--repeat", type=int, default=5, help="interleaved repeats")
-    parser.add_argument("--seed", type=int, default=0, help="seed of the poses")
+    parser.add_argument(
+        "--cells", type=at_least(1), default=1_700_000, help="warehouse size in cells"
+    )
+    parser.add_argument("--poses", type=at_least(1), default=300, help="poses per map")
+    parser.add_argument("--repeat", type=at_least(1), default=5, help="interleaved repeats")
+    parser.add_argument("--seed", type=at_least(0), default=0, help="seed of the poses")
     args = parser.parse_args()
     sys.path.insert(0, str(Path(__file__).resolve().parent))
     from bench_scale import warehouse

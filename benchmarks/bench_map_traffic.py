@@ -49,6 +49,7 @@ from sims.explore import explore
 from sims.scenario import ExploreScenario
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
+from bench_args import at_least
 from bench_scale import warehouse
 
 
@@ -254,10 +255,10 @@ def main() -> None:
     parser = argparse.ArgumentParser(
         description=__doc__, formatter_class=argparse.ArgumentDefaultsHelpFormatter
     )
-    parser.add_argument("--cells", type=int, default=1_700_000, help="warehouse cells")
-    parser.add_argument("--iterations", type=int, default=30, help="iterations recorded")
-    parser.add_argument("--repeat", type=int, default=5, help="interleaved repeats")
-    parser.add_argument("--explore", type=int, default=0,
+    parser.add_argument("--cells", type=at_least(1), default=1_700_000, help="warehouse cells")
+    parser.add_argument("--iterations", type=at_least(1), default=30, help="iterations recorded")
+    parser.add_argument("--repeat", type=at_least(1), default=5, help="interleaved repeats")
+    parser.add_argument("--explore", type=at_least(0), default=0,
                         help="also time N-iteration explorations, batched vs express")  # fmt: skip
     args = parser.parse_args()
     with tempfile.TemporaryDirectory(prefix="tandem-bench-") as tmp:

@@ -28,6 +28,7 @@ from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
+from bench_args import at_least, positive_s
 from bench_scale import warehouse
 
 from gridmap.map_server import save_map
@@ -111,13 +112,15 @@ def main() -> None:
         description=__doc__.splitlines()[0] if __doc__ else None,
         formatter_class=argparse.ArgumentDefaultsHelpFormatter,
     )
-    parser.add_argument("--cells", type=int, default=4_000_000, help="cells of the warehouse")
-    parser.add_argument("--ugv", type=int, default=3, help="UGV processes")
-    parser.add_argument("--iterations", type=int, default=40, help="iterations explored")
-    parser.add_argument("--timeout-s", type=float, default=900.0, help="longest run")
+    parser.add_argument(
+        "--cells", type=at_least(1), default=4_000_000, help="cells of the warehouse"
+    )
+    parser.add_argument("--ugv", type=at_least(1), default=3, help="UGV processes")
+    parser.add_argument("--iterations", type=at_least(1), default=40, help="iterations explored")
+    parser.add_argument("--timeout-s", type=positive_s, default=900.0, help="longest run")
     parser.add_argument(
         "--small-cells",
-        type=int,
+        type=at_least(0),
         default=100_000,
         help="cells of a small warehouse run first: what a process holds at that size (its "
         "bus session, threads, lazy imports) does not grow with the map, so the difference "

@@ -35,6 +35,7 @@ from typing import Any
 import networkx as nx
 import numpy as np
 import numpy.typing as npt
+from bench_args import at_least
 from scipy.sparse.csgraph import dijkstra
 
 from coordinator.frontier_tracker import FrontierTracker
@@ -328,11 +329,11 @@ def bench_replay(args: argparse.Namespace) -> None:
 def main() -> None:
     """Run every benchmark on the built-in depot world (0.05 m cells), then a warehouse."""
     parser = argparse.ArgumentParser(description=__doc__)
-    parser.add_argument("--cells", type=int, default=1_700_000, help="warehouse cells")
-    parser.add_argument("--repeat", type=int, default=5, help="interleaved repeats")
-    parser.add_argument("--replay", type=int, default=0,
+    parser.add_argument("--cells", type=at_least(1), default=1_700_000, help="warehouse cells")
+    parser.add_argument("--repeat", type=at_least(1), default=5, help="interleaved repeats")
+    parser.add_argument("--replay", type=at_least(0), default=0,
                         help="only the planning replay of this many iterations")  # fmt: skip
-    parser.add_argument("--ugv", type=int, default=3, help="UGVs of the recorded run")
+    parser.add_argument("--ugv", type=at_least(1), default=3, help="UGVs of the recorded run")
     parser.add_argument("--recording", default="", help="recording file (kept between runs)")
     args = parser.parse_args()
     sys.path.insert(0, str(Path(__file__).resolve().parent))

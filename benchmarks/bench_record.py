@@ -28,6 +28,8 @@ from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 
+from bench_args import at_least
+
 from cli.record import explore_recorded
 from recording import read_recording
 from sims.explore import ExploreRun, explore
@@ -62,9 +64,9 @@ def main(argv: list[str] | None = None) -> int:
     """Run the comparison; exit 1 if the median pair ratio of wall time is over budget."""
     parser = argparse.ArgumentParser(description=__doc__)
     parser.add_argument("--world", default="aws_small_house")
-    parser.add_argument("--ugv", type=int, default=20)
-    parser.add_argument("--iterations", type=int, default=20, help="max iterations per run")
-    parser.add_argument("--repeat", type=int, default=5, help="plain/recorded pairs")
+    parser.add_argument("--ugv", type=at_least(1), default=20)
+    parser.add_argument("--iterations", type=at_least(1), default=20, help="max iterations per run")
+    parser.add_argument("--repeat", type=at_least(1), default=5, help="plain/recorded pairs")
     args = parser.parse_args(argv)
     scenario = ExploreScenario(
         world=args.world, ugvs=args.ugv, max_iterations=args.iterations, fleet="bench"

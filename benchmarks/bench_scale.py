@@ -33,6 +33,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
+from bench_args import at_least
 
 from coordinator.allocation import NearestAllocator
 from coordinator.exploration import ExplorationConfig, make_planner
@@ -191,10 +192,12 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__)
     parser.add_argument("--cells", default="100000,250000,500000,1000000,1700000,2500000,4000000")
     parser.add_argument("--robots", default="1,2,3,4,8,16")
-    parser.add_argument("--iterations", type=int, default=25)
-    parser.add_argument("--exact-every", type=int, default=5)
-    parser.add_argument("--exact-max-cells", type=int, default=2_000_000)
-    parser.add_argument("--repeat", type=int, default=3, help="runs per configuration (median)")
+    parser.add_argument("--iterations", type=at_least(1), default=25)
+    parser.add_argument("--exact-every", type=at_least(0), default=5)
+    parser.add_argument("--exact-max-cells", type=at_least(0), default=2_000_000)
+    parser.add_argument(
+        "--repeat", type=at_least(1), default=3, help="runs per configuration (median)"
+    )
     parser.add_argument("--out", type=Path, default=Path("out/bench_scale"))
     args = parser.parse_args()
     sizes = [int(v) for v in args.cells.split(",")]

@@ -45,6 +45,7 @@ from dataclasses import dataclass
 
 import numpy as np
 import numpy.typing as npt
+from bench_args import at_least
 
 from coordinator.allocation import Allocation, AllocationProblem, Allocator, make_allocator
 from coordinator.exploration import ExplorationConfig
@@ -456,16 +457,16 @@ def main() -> None:
         description=__doc__.splitlines()[0] if __doc__ else None,
         formatter_class=argparse.ArgumentDefaultsHelpFormatter,
     )
-    parser.add_argument("--iterations", type=int, default=15, help="(a): instances timed")
+    parser.add_argument("--iterations", type=at_least(1), default=15, help="(a): instances timed")
     parser.add_argument(
         "--worlds",
         default="corridor,loop_with_corridor,room_with_corner",
         help="(b): the three maps",
     )
-    parser.add_argument("--overhead-ugvs", type=int, default=4, help="(b): UGVs per run")
-    parser.add_argument("--seeds", type=int, default=1, help="(b): seeded starts per map")
+    parser.add_argument("--overhead-ugvs", type=at_least(1), default=4, help="(b): UGVs per run")
+    parser.add_argument("--seeds", type=at_least(1), default=1, help="(b): seeded starts per map")
     parser.add_argument("--lossy-comm", default="range:10,loss:0.1", help="(b): teams-loss comm")
-    parser.add_argument("--jobs", type=int, default=2, help="(b): worker processes")
+    parser.add_argument("--jobs", type=at_least(1), default=2, help="(b): worker processes")
     which = parser.add_mutually_exclusive_group()
     which.add_argument("--time-only", action="store_true", help="only (a)")
     which.add_argument("--overhead-only", action="store_true", help="only (b)")

@@ -30,6 +30,7 @@ from collections.abc import Iterator
 import numpy as np
 import numpy.typing as npt
 import pymetis
+from bench_args import at_least, positive_or_inf
 
 from coordinator.allocation_problem import AllocationProblem, Goal
 from coordinator.ip import IpAllocator
@@ -282,12 +283,21 @@ def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(
         description=__doc__, formatter_class=argparse.ArgumentDefaultsHelpFormatter
     )
-    parser.add_argument("--iterations", type=int, default=15, help="seeded iterations timed")
-    parser.add_argument("--oracle", type=int, default=0, help="tiny graphs brute-forced (0: off)")
-    parser.add_argument("--seed", type=int, default=0, help="generator seed")
-    parser.add_argument("--goals-per-agent", type=int, default=3, help="goals near each agent")
     parser.add_argument(
-        "--sight-m", type=float, default=30.0, help="range of vib_ij (Eq. 10); inf: unlimited"
+        "--iterations", type=at_least(1), default=15, help="seeded iterations timed"
+    )
+    parser.add_argument(
+        "--oracle", type=at_least(0), default=0, help="tiny graphs brute-forced (0: off)"
+    )
+    parser.add_argument("--seed", type=at_least(0), default=0, help="generator seed")
+    parser.add_argument(
+        "--goals-per-agent", type=at_least(1), default=3, help="goals near each agent"
+    )
+    parser.add_argument(
+        "--sight-m",
+        type=positive_or_inf,
+        default=30.0,
+        help="range of vib_ij (Eq. 10); inf: unlimited",
     )
     args = parser.parse_args(argv)
     bench(args.iterations, args.seed, args.goals_per_agent, args.sight_m)

@@ -14,6 +14,7 @@ import sys
 import time
 
 import numpy as np
+from bench_args import at_least
 
 from coordinator.tracking.generator import random_instance
 from coordinator.tracking.milp import build_cvxpy, solve_highs
@@ -76,7 +77,7 @@ def main(argv: list[str] | None = None) -> int:
     """Run both benchmarks."""
     ap = argparse.ArgumentParser(description=__doc__)
     ap.add_argument("--all", action="store_true", help="all 300 instances (slow)")
-    ap.add_argument("--reps", type=int, default=15)
+    ap.add_argument("--reps", type=at_least(1), default=15)
     args = ap.parse_args(argv)
     bench_optimal(args.reps)
     if not (SATA / "t50_results.csv").is_file():

@@ -17,6 +17,7 @@ import sys
 import time
 
 import numpy as np
+from bench_args import at_least, positive_s
 
 from coordinator.tracking.local import LocalSolver
 from coordinator.tracking.model import TrackingProblem
@@ -48,11 +49,11 @@ class Timed:
 def main(argv: list[str] | None = None) -> int:
     """Run both executions and print the table."""
     ap = argparse.ArgumentParser(description=__doc__)
-    ap.add_argument("--robots", type=int, default=100)
-    ap.add_argument("--targets", type=int, default=200)
-    ap.add_argument("--area-m", type=float, default=250.0)
-    ap.add_argument("--steps", type=int, default=5)
-    ap.add_argument("--h", type=int, default=2)
+    ap.add_argument("--robots", type=at_least(1), default=100)
+    ap.add_argument("--targets", type=at_least(1), default=200)
+    ap.add_argument("--area-m", type=positive_s, default=250.0)
+    ap.add_argument("--steps", type=at_least(1), default=5)
+    ap.add_argument("--h", type=at_least(0), default=2)
     ap.add_argument("--flood", choices=("all", "new"), default="all")
     args = ap.parse_args(argv)
     sc = TrackScenario(

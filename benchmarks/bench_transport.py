@@ -18,6 +18,7 @@ import threading
 import time
 
 import zenoh
+from bench_args import at_least
 
 from protocol import codec
 from protocol.bus import Bus, Inbox
@@ -118,8 +119,8 @@ def adapter_rate(count: int, payload: bytes, *, path: str, with_codec: bool) -> 
 def main() -> None:
     """Print rates and the ratios against raw zenoh-python."""
     parser = argparse.ArgumentParser(description=__doc__)
-    parser.add_argument("--count", type=int, default=20000)
-    parser.add_argument("--repeat", type=int, default=5)
+    parser.add_argument("--count", type=at_least(1), default=20000)
+    parser.add_argument("--repeat", type=at_least(1), default=5)
     args = parser.parse_args()
     payload = bytes(64)
     variants = {

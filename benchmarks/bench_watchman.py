@@ -20,6 +20,7 @@ import time
 from pathlib import Path
 
 import numpy as np
+from bench_args import at_least, positive_s
 
 from coordinator.watchman import (
     DepotMode,
@@ -117,9 +118,9 @@ def gtsplib(limit_s: float) -> None:
 def main() -> None:
     """Run the benchmark sections."""
     ap = argparse.ArgumentParser(description=__doc__)
-    ap.add_argument("--seeds", type=int, default=3)
-    ap.add_argument("--own-limit", type=float, default=600.0)
-    ap.add_argument("--gtsplib-limit", type=float, default=10.0)
+    ap.add_argument("--seeds", type=at_least(1), default=3)
+    ap.add_argument("--own-limit", type=positive_s, default=600.0)
+    ap.add_argument("--gtsplib-limit", type=positive_s, default=10.0)
     ap.add_argument("--skip-gtsplib", action="store_true")
     ap.add_argument("--skip-large", action="store_true")
     args = ap.parse_args()
