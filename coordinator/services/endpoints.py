@@ -85,7 +85,7 @@ class Endpoints:
         self.loop.subscribe(keys.all_agents_key(fleet, "status"), self.take_status)
         self.loop.subscribe(keys.all_agents_key(fleet, "report"), self.take_report)
         self.loop.watch(
-            keys.alive_pattern(fleet, "agent"), on_join=self.admission.record, on_drop=self.dropped
+            keys.alive_pattern(fleet, "agent"), on_join=self.joined, on_drop=self.dropped
         )
         self.loop.serve(keys.coord_key(fleet, "map/snapshot"), self.broadcast.answer_snapshot)
         self.loop.serve(keys.coord_key(fleet, "elevated/snapshot"), self.broadcast.answer_elevated)
@@ -102,6 +102,17 @@ class Endpoints:
     def answer_settings(self, request: PendingQuery) -> bytes | None:
         """How this coordinator plans, for the UGVs that may stand in for it."""
         return self.settings
+
+    def joined(self, agent_id: str) -> None:
+        """An agent's token appeared; one that had left says so (it rejoins with its state)."""
+        record = self.admission.record(agent_id)
+        if record.drops and not record.ready and not self.finishing():
+            log.info(
+                "agent %s is reachable again (it had left %d time(s)); it rejoins when its "
+                "status comes",
+                agent_id,
+                record.drops,
+            )
 
     def dropped(self, agent_id: str) -> None:
         """An agent's last token went: it is not ready, and its goal returns to the pool."""

@@ -255,6 +255,9 @@ def test_a_hung_agent_that_returns_gets_work_and_its_driving_counts(tmp_path: Pa
                     if back_at is None and "ugv2" in status.agents:
                         back_at, stopped_at = time.monotonic(), status.iteration
         fleet.finish()
+        coordinator_log = fleet.log("coordinator")
+    assert "agent ugv2 left" in coordinator_log
+    assert "agent ugv2 is reachable again (it had left 1 time(s))" in coordinator_log
     assert back_at is not None and stopped_at is not None, "the agent was never planned for again"
     assert back_at - resumed_at < 10.0
     assert last["ugv2"].iteration > stopped_at
