@@ -51,8 +51,13 @@ Simulated fleets, planners and experiments. Run 'tandem-sim COMMAND --help' for 
 
 example:
   tandem-sim explore --world room_with_corner --ugv 3 --out out"""
-#: Modules with a ``register(subparsers)`` that adds their sub-commands.
-COMMAND_MODULES = ("cli.watchman", "cli.track_solve", "cli.inspection", "cli.track")
+#: Sub-commands that other modules add: name -> module with a ``register(subparsers)``.
+COMMAND_MODULES = {
+    "watchman": "cli.watchman",
+    "track-solve": "cli.track_solve",
+    "inspect": "cli.inspection",
+    "track": "cli.track",
+}
 #: Modules that add a sub-command of ``tandem-sim experiment``.
 EXPERIMENT_MODULES = (
     "cli.experiment_allocation",
@@ -307,17 +312,33 @@ def _print_table(summary: dict[str, Any]) -> None:
     )
 
 
-def build_parser() -> argparse.ArgumentParser:
-    """The full ``tandem-sim`` parser."""
+def build_parser(command: str | None = None) -> argparse.ArgumentParser:
+    """The ``tandem-sim`` parser.
+
+    Args:
+        command: a sub-command's name: only that one is registered, so a run imports only
+            the modules it needs (the other commands' solvers and experiments cost ~0.6 s of
+            imports before an exploration starts). None or any other word: all of them
+            (``--help``, a mistyped command).
+    """
     parser = argparse.ArgumentParser(
         prog="tandem-sim", description=DESCRIPTION, formatter_class=HelpFormatter
     )
     parser.add_argument("-v", "--verbose", action="store_true", help="log progress (INFO)")
     add_version(parser)
     subparsers = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
-    _register_explore(subparsers)
-    for name in COMMAND_MODULES:
-        importlib.import_module(name).register(subparsers)
+    every = command not in {"explore", "experiment", *COMMAND_MODULES}
+    if every or command == "explore":
+        _register_explore(subparsers)
+    for name, module in COMMAND_MODULES.items():
+        if every or command == name:
+            importlib.import_module(module).register(subparsers)
+    if every or command == "experiment":
+        _register_experiments(subparsers)
+    return parser
+
+
+def _register_experiments(subparsers: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
     experiment = subparsers.add_parser(
         "experiment",
         help="reproduce a paper's figures: allocation, gtsplib, tracking, watchman",
@@ -327,7 +348,12 @@ def build_parser() -> argparse.ArgumentParser:
     experiments = experiment.add_subparsers(dest="experiment", required=True, metavar="NAME")
     for name in EXPERIMENT_MODULES:
         importlib.import_module(name).register(experiments)
-    return parser
+
+
+def _command(words: Sequence[str]) -> str | None:
+    """The sub-command's name: the first word that is not an option (the top-level options
+    take no value)."""
+    return next((w for w in words if not w.startswith("-")), None)
 
 
 def _old_spellings(argv: Sequence[str]) -> list[str]:
@@ -351,8 +377,9 @@ def _old_spellings(argv: Sequence[str]) -> list[str]:
 def main(argv: Sequence[str] | None = None) -> int:
     """Entry point of ``tandem-sim``."""
     words = list(sys.argv[1:] if argv is None else argv)
-    parser = build_parser()
-    args = parser.parse_args(_old_spellings(words))
+    words = _old_spellings(words)
+    parser = build_parser(_command(words))
+    args = parser.parse_args(words)
     configure_logging(args.verbose)
     try:
         if args.func is _run_explore:
