@@ -59,7 +59,8 @@ def _by_world(
         for i, allocator in enumerate(allocators):
             sel = [r for r in rows if r.world == world and r.allocator == allocator]
             if sel:
-                mean_curve(ax, sel, field, allocator, _colour(allocator, i))
+                slot = (i, len(allocators))
+                mean_curve(ax, sel, field, allocator, _colour(allocator, i), slot=slot)
         dress(ax, title=f"{world} ({rows[0].mavs} MAVs)", xlabel=AGENTS_AXIS, ylabel=ylabel)
     return save_figure(fig, path, dpi=100)
 
@@ -88,7 +89,8 @@ def plot_time(rows: Sequence[RunRow], path: Path) -> Path:
             for i, allocator in enumerate(allocators):
                 sel = [r for r in rows if r.world == world and r.allocator == allocator]
                 if sel:
-                    mean_curve(ax, sel, field, allocator, _colour(allocator, i))
+                    slot = (i, len(allocators))
+                    mean_curve(ax, sel, field, allocator, _colour(allocator, i), slot=slot)
             dress(ax, title=world, xlabel=AGENTS_AXIS, ylabel=label, log=True)
     return save_figure(fig, path, dpi=100)
 

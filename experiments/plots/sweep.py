@@ -15,7 +15,7 @@ from experiments.plots import new_figure
 if TYPE_CHECKING:
     from matplotlib.figure import Figure
 
-__all__ = ["AGENTS_AXIS", "dress", "mean_curve", "panels"]
+__all__ = ["AGENTS_AXIS", "DODGE_AGENTS", "dress", "mean_curve", "panels"]
 
 #: The x axis of every curve over agents.
 AGENTS_AXIS = "number of agents (UGVs + MAVs)"
@@ -33,14 +33,38 @@ def panels(count: int, *, width_in: float, height_in: float) -> tuple[Figure, li
     return fig, list(fig.subplots(1, count, squeeze=False)[0])
 
 
-def mean_curve(ax: Any, rows: Sequence[_Row], field: str, label: str, colour: str) -> None:
-    """Mean of ``field`` over seeds per agent count, bars one standard deviation."""
+#: How far apart (in agents) the curves of one panel are drawn, so that equal values (two
+#: modes that drove the same distance) stay visible side by side instead of one on the other.
+DODGE_AGENTS = 0.1
+
+
+def mean_curve(
+    ax: Any,
+    rows: Sequence[_Row],
+    field: str,
+    label: str,
+    colour: str,
+    *,
+    slot: tuple[int, int] = (0, 1),
+) -> None:
+    """Mean of ``field`` over seeds per agent count, bars one standard deviation.
+
+    ``slot``: (this curve's index, the panel's number of curves); the curves are drawn
+    :data:`DODGE_AGENTS` apart around each agent count, whose tick stays where it is.
+    """
     xs = sorted({r.agents for r in rows})
     vals = [[float(getattr(r, field)) for r in rows if r.agents == x] for x in xs]
     mean = [statistics.fmean(v) for v in vals]
     err = [statistics.stdev(v) if len(v) > 1 else 0.0 for v in vals]
-    ax.errorbar(xs, mean, yerr=err, fmt="-o", capsize=3, color=colour, label=label)
+    index, count = slot
+    shift = (index - (count - 1) / 2) * DODGE_AGENTS
+    drawn = [x + shift for x in xs]
+    ax.errorbar(drawn, mean, yerr=err, fmt="-o", capsize=3, color=colour, label=label)
     ax.set_xticks(xs)
+    # Half an agent around the counts at least: one count alone would otherwise stretch the
+    # curves' small offsets across the whole panel.
+    lo, hi = ax.get_xlim()
+    ax.set_xlim(min(lo, xs[0] - 0.5), max(hi, xs[-1] + 0.5))
 
 
 def dress(ax: Any, *, title: str, xlabel: str, ylabel: str, log: bool = False) -> None:

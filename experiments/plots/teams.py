@@ -43,7 +43,8 @@ def _by_world(rows: Sequence[RunRow], field: str, ylabel: str, path: Path, log: 
             sel = [r for r in rows if r.world == world and r.mode == mode]
             if not sel:
                 continue
-            mean_curve(ax, sel, field, _label(rows, mode), _colour(mode, i))
+            label, colour = _label(rows, mode), _colour(mode, i)
+            mean_curve(ax, sel, field, label, colour, slot=(i, len(modes)))
         title = f"{world} ({rows[0].mavs} MAVs)"
         dress(ax, title=title, xlabel=AGENTS_AXIS, ylabel=ylabel, log=log)
     return save_figure(fig, path, dpi=100)

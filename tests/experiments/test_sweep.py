@@ -90,3 +90,26 @@ def test_a_run_with_unallottable_goals_says_so() -> None:
     assert stopped(False, 1000, 1000, goals_left=0) == "max_iterations"
     assert stopped(False, 12, 1000, goals_left=0) == "ended"
     assert stopped(True, 12, 1000, goals_left=0) == ""
+
+
+@dataclasses.dataclass(frozen=True, slots=True)
+class _Point:
+    agents: int
+    total_distance_m: float
+
+
+def test_equal_curves_are_drawn_side_by_side() -> None:
+    """Two modes that drove the same distance (teams off and teams auto that formed one team)
+    are both visible: their points sit DODGE_AGENTS apart, the ticks stay on the counts."""
+    from experiments.plots.sweep import DODGE_AGENTS, mean_curve, panels
+
+    rows = [_Point(2, 129.5), _Point(2, 129.5), _Point(4, 200.0)]
+    fig, (ax,) = panels(1, width_in=4.0, height_in=3.0)
+    mean_curve(ax, rows, "total_distance_m", "centralized", "tab:red", slot=(0, 2))
+    mean_curve(ax, rows, "total_distance_m", "teams", "tab:blue", slot=(1, 2))
+    first, second = (bars.lines[0].get_xdata() for bars in ax.containers)
+    assert list(first) == pytest.approx([2 - DODGE_AGENTS / 2, 4 - DODGE_AGENTS / 2])
+    assert list(second) == pytest.approx([2 + DODGE_AGENTS / 2, 4 + DODGE_AGENTS / 2])
+    assert list(ax.get_xticks()) == [2, 4]
+    assert ax.get_xlim() == pytest.approx((1.5, 4.5))
+    fig.clf()
