@@ -214,7 +214,7 @@ class VehicleAgent:
             return self._serve(stop, host)
         finally:
             if host is not None:
-                host.close()
+                host.close(run_over=self.done)
 
     def _serve(self, stop: threading.Event | None, host: StandInHost | None) -> AgentStats:
         start = self.vehicle.pose()

@@ -51,6 +51,10 @@ log = logging.getLogger(__name__)
 #: How long a stand-in gets to hand back after its host closed its pipe, before it is killed
 #: (it ends at its next turn; its team's next standby takes over either way).
 CLOSE_WAIT_S = 3.0
+#: How long a stand-in gets to end after the run did: one that ended the run writes its
+#: results first (a map.png of a building-sized map takes seconds; killed at 3 s, it had
+#: written summary.json and result.npz but no map.png).
+FINISH_WAIT_S = 120.0
 #: How long the host waits for the centre's answer to a settings query.
 SETTINGS_QUERY_S = 2.0
 
@@ -192,18 +196,28 @@ class StandInHost:
             # install) is retried every ``after_s``, not at every turn of the loop.
             self._centre_lost_at = self.clock()
 
-    def close(self) -> None:
-        """Tell a running stand-in to hand back (close its pipe); kill it if it lingers."""
+    def close(self, *, run_over: bool = False) -> None:
+        """Tell a running stand-in to hand back (close its pipe); kill it if it lingers:
+        after :data:`CLOSE_WAIT_S`, or :data:`FINISH_WAIT_S` when the run is over (the
+        stand-in may be writing the results of the run it ended)."""
         process, self._process = self._process, None
         if process is not None:
             self._close_pipe(process)
+            wait_s = FINISH_WAIT_S if run_over else CLOSE_WAIT_S
+            if run_over and process.poll() is None:
+                log.info(
+                    "%s: waiting up to %.0f s for the stand-in to end (it may be writing the "
+                    "run's results)",
+                    self.agent_id,
+                    wait_s,
+                )
             try:
-                process.wait(CLOSE_WAIT_S)
+                process.wait(wait_s)
             except subprocess.TimeoutExpired:
                 log.warning(
                     "%s: the stand-in did not end in %.0f s: killing it",
                     self.agent_id,
-                    CLOSE_WAIT_S,
+                    wait_s,
                 )
                 process.kill()
                 process.wait()

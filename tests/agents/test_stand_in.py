@@ -111,6 +111,31 @@ def test_a_stand_in_that_ended_is_reaped_and_can_start_again() -> None:
 # -- planning as the centre does ------------------------------------------------------------
 
 
+@pytest.mark.parametrize("run_over", [True, False])
+def test_a_stand_in_that_ended_the_run_may_write_its_results(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch, run_over: bool
+) -> None:
+    """When the run is over, the stand-in gets FINISH_WAIT_S to end, not CLOSE_WAIT_S: by
+    hand on a 1.7 M-cell map it was killed at 3 s while drawing map.png. A hand-back (the
+    run goes on) still kills a lingering stand-in after CLOSE_WAIT_S."""
+    monkeypatch.setattr("agents.stand_in.CLOSE_WAIT_S", 0.2)
+    written = tmp_path / "map.png"
+    slow_writer = [
+        sys.executable,
+        "-c",
+        f"import sys, time; sys.stdin.read(); time.sleep(1.0); open({str(written)!r}, 'w')",
+    ]
+    clock = _Clock()
+    host = StandInHost("ugv1", fleet="f", after_s=1.0, command=slow_writer, clock=clock)
+    host.tick(centre_present=False, centre_seen=True)
+    clock.now = 2.0
+    host.tick(centre_present=False, centre_seen=True)
+    assert host.running
+    host.close(run_over=run_over)
+    assert not host.running
+    assert written.exists() == run_over
+
+
 def _settings(issuer: str = "coord", allocator: str = "incremental") -> bytes:
     toml = 'max_iterations = 40\n[teams]\nmode = "auto"\n'
     return codec.encode(PlannerSettings(issuer=issuer, allocator=allocator, config_toml=toml))
