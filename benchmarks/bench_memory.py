@@ -31,6 +31,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 from bench_args import at_least, positive_s
 from bench_scale import warehouse
 
+from coordinator.allocation import ALLOCATORS
 from gridmap.map_server import save_map
 from gridmap.occupancy import OccupancyMap
 from sims.endpoints import free_loopback_endpoint
@@ -81,15 +82,16 @@ def _baseline_mb() -> float:
 
 
 def _fleet_peaks(
-    cells: int, ugvs: int, iterations: int, timeout_s: float
+    cells: int, ugvs: int, iterations: int, timeout_s: float, allocator: str
 ) -> tuple[OccupancyMap, dict[str, float], float]:
     """The warehouse of about ``cells`` cells, each fleet process's peak (MB), the wall time."""
     truth = warehouse(cells)
     with tempfile.TemporaryDirectory(prefix="tandem-bench-") as tmp:
         yaml_path, _ = save_map(truth, Path(tmp) / "warehouse")
         scenario = ExploreScenario(
-            world=str(yaml_path), ugvs=ugvs, seed=0, max_iterations=iterations
-        )
+            world=str(yaml_path), ugvs=ugvs, seed=0, max_iterations=iterations,
+            allocator=allocator,
+        )  # fmt: skip
         starts = agent_starts(scenario, scenario_world(scenario).ugv_occupancy())
         endpoint = free_loopback_endpoint()
         t0 = time.perf_counter()
@@ -126,16 +128,26 @@ def main() -> None:
         "bus session, threads, lazy imports) does not grow with the map, so the difference "
         "is what the map costs (0: no small run)",
     )
+    parser.add_argument(
+        "--allocator",
+        choices=sorted(ALLOCATORS),
+        default="nearest",
+        help="the coordinator's allocator (ip also costs the goals' utility)",
+    )
     args = parser.parse_args()
     if args.cells < 10_000 or args.ugv < 1 or args.iterations < 1:
         parser.error("--cells >= 10000, --ugv >= 1 and --iterations >= 1 are needed")
     if args.small_cells != 0 and not 10_000 <= args.small_cells < args.cells:
         parser.error("--small-cells must be 0 or in [10000, --cells)")
+
+    def common(cells: int) -> tuple[int, int, int, float, str]:
+        return cells, args.ugv, args.iterations, args.timeout_s, args.allocator
+
     baseline = _baseline_mb()
     small: dict[str, float] = {}
     if args.small_cells:
-        _, small, _ = _fleet_peaks(args.small_cells, args.ugv, args.iterations, args.timeout_s)
-    truth, peaks, wall = _fleet_peaks(args.cells, args.ugv, args.iterations, args.timeout_s)
+        _, small, _ = _fleet_peaks(*common(args.small_cells))
+    truth, peaks, wall = _fleet_peaks(*common(args.cells))
     cells = truth.geometry.size
     grid_mb = cells / 2**20
     print(

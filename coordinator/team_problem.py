@@ -73,7 +73,9 @@ def goal_utility(
                 unmapped_surface(floor, elevated),
                 [g.cell for g in mav_goals],
                 max(1, round(team.footprint_m / geo.resolution_m)),
-            ),
+            )
+            if mav_goals
+            else np.empty(0),
         ]
     )
     if any(g.frontier_id >= POCKET_ID for g in mav_goals):

@@ -14,7 +14,7 @@ from coordinator.services.team import MavTeam, natural_key
 from coordinator.team_config import TeamConfig
 from coordinator.team_planning import TeamPlanner
 from coordinator.team_problem import MavStatus
-from coordinator.utility import floor_utility
+from coordinator.utility import floor_utility, footprint_utility
 from protocol.grid import FREE, OCCUPIED, UNKNOWN, GridGeometry
 from protocol.messages import DETECTED
 
@@ -62,6 +62,38 @@ def test_floor_utility_counts_unknown_cells_behind_no_wall() -> None:
     floor[2:5, 2:5] = FREE
     values = floor_utility(floor, GEO, [near_edge, walled], range_m=2.0, rays=16)
     assert values[0] > 0 and values[1] == 0
+
+
+def test_floor_utility_is_the_same_goal_by_goal_as_in_batches() -> None:
+    """More goals than one batch casts: each value is bit-identical to the goal cast alone."""
+    rng = np.random.default_rng(5)
+    geo = GridGeometry(width=120, height=90, resolution_m=0.05)
+    floor = rng.choice(
+        np.array([FREE, OCCUPIED, UNKNOWN], dtype=np.int8), size=(90, 120), p=[0.6, 0.1, 0.3]
+    )
+    cells = [(int(rng.integers(0, 120)), int(rng.integers(0, 90))) for _ in range(300)]
+    together = floor_utility(floor, geo, cells, range_m=4.0, rays=16)
+    alone = [floor_utility(floor, geo, [c], range_m=4.0, rays=16)[0] for c in cells]
+    assert together.tobytes() == np.array(alone).tobytes()
+
+
+def test_footprint_utility_counts_the_cells_to_map_in_each_square() -> None:
+    """Against a count cell by cell, squares cut by the grid's edges included."""
+    rng = np.random.default_rng(7)
+    for _ in range(200):
+        h, w = (int(v) for v in rng.integers(1, 40, 2))
+        todo = rng.random((h, w)) < rng.random()
+        r = int(rng.integers(1, 12))
+        cells = [(int(rng.integers(0, w)), int(rng.integers(0, h))) for _ in range(5)]
+        expected = [
+            sum(
+                bool(todo[y, x])
+                for y in range(max(0, cy - r), min(h, cy + r + 1))
+                for x in range(max(0, cx - r), min(w, cx + r + 1))
+            )
+            for cx, cy in cells
+        ]
+        assert footprint_utility(todo, cells, r).tolist() == expected
 
 
 def _robots() -> list[RobotState]:
