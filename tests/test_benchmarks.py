@@ -63,3 +63,9 @@ def test_every_count_flag_is_checked() -> None:
         if "type=int" in line or "type=float" in line
     ]
     assert bare == []
+
+
+def test_every_benchmark_is_listed_in_the_readme() -> None:
+    readme = (REPO / "README.md").read_text()
+    missing = [name for name in SCRIPTS if f"python benchmarks/{name}" not in readme]
+    assert missing == []
