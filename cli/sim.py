@@ -253,7 +253,7 @@ def _run_explore(args: argparse.Namespace, argv: Sequence[str]) -> int:
             print(f"tandem-sim: stopped by {stop.name}: {exc}; nothing to write", file=sys.stderr)
             return stop.exit_code
     summary = run.summary()
-    summary["stopped"] = _stopped_by(run.result, scenario, stop)
+    summary["stopped"] = _stopped_by(run.result, stop)
     summary_path = args.out / "summary.json"
     summary_path.write_text(json.dumps(summary, indent=2) + "\n")
     map_path = draw_map(run.result, summary, args.out / "map.png")
@@ -274,16 +274,13 @@ def _run_explore(args: argparse.Namespace, argv: Sequence[str]) -> int:
     return 0 if run.result.completed else 1
 
 
-def _stopped_by(result: RunResult, scenario: ExploreScenario, stop: StopSignal) -> str | None:
-    """Why an incomplete run ended: "signal", "max_iterations", "unallottable" (goals left
-    that no allotment can take) or "no_agents" (None: completed)."""
+def _stopped_by(result: RunResult, stop: StopSignal) -> str | None:
+    """Why an incomplete run ended (None: completed): "signal" when this command was
+    stopped, else the coordinator's word (``RunResult.stopped``: "max_iterations",
+    "unallottable", "no_agents", "no_mavs")."""
     if stop.by_signal:
         return "signal"
-    if result.completed:
-        return None
-    if result.goals_left:
-        return "unallottable"
-    return "max_iterations" if result.iterations >= scenario.max_iterations else "no_agents"
+    return None if result.completed else result.stopped
 
 
 def _print_table(summary: dict[str, Any]) -> None:

@@ -42,7 +42,7 @@ from coordinator.services.fleet_wait import FleetWait
 from coordinator.services.map_upkeep import MapUpkeep
 from coordinator.services.orders import IterationOrders
 from coordinator.services.report_wait import await_reports, missing_text
-from coordinator.services.run_result import IterationInfo, RunResult
+from coordinator.services.run_result import Ending, IterationInfo, RunResult
 from coordinator.services.sender_maps import SenderLayers
 from coordinator.services.settings import settings_payload
 from coordinator.services.stand_in import StandInRole
@@ -57,7 +57,7 @@ from protocol import codec, keys
 from protocol.errors import ProtocolError
 from protocol.grid import UNKNOWN, GridGeometry
 from protocol.loop import Clock, OwnerLoop
-from protocol.messages import CoordStatus, RunOutcome, RunState
+from protocol.messages import CoordStatus, RunState
 from protocol.port import BusPort, PendingQuery
 
 __all__ = [
@@ -184,7 +184,7 @@ class ExplorationCoordinator:
         self._mission_s: list[float] = [0.0]
         self._k_status = keys.coord_key(config.fleet, "status")
         #: How the run ended and why, as the "done" status says it.
-        self._ending: tuple[RunOutcome, str] = ("", "")
+        self._ending = Ending()
 
     # -- wiring ---------------------------------------------------------------------------
 
@@ -238,14 +238,14 @@ class ExplorationCoordinator:
         self.broadcast.send(log_free=log_free, map_states=len(self._mission_s))
 
     def _status(self, state: RunState) -> CoordStatus:
-        outcome, reason = self._ending if state == "done" else ("", "")
+        ending = self._ending if state == "done" else Ending()
         return CoordStatus(
             iteration=self._iteration,
             state=state,
             agents=tuple(r.agent_id for r in self._live()),
             epoch=self.config.epoch,
-            outcome=outcome,
-            reason=reason,
+            outcome=ending.outcome,
+            reason=ending.reason,
         )
 
     def _publish_status(self, state: RunState) -> None:
@@ -300,17 +300,16 @@ class ExplorationCoordinator:
         try:
             self._wait_for_fleet(stopped)
         except CoordinatorError as exc:
-            self._ending = ("failed", str(exc)[:1000])
+            self._ending = Ending.error(exc)
             if self.stand_in is None:  # a stand-in's team waits for the centre instead
                 self._finish()  # the agents that did join leave instead of waiting for a run
             raise
         first_iteration = self._iteration
         iteration_times: list[float] = []
         allocation_times: list[float] = []
-        completed = False
         goals_left = 0
         plan: IterationPlan | None = None
-        self._ending = ("stopped", f"max_iterations ({self.config.max_iterations}) reached")
+        self._ending = Ending.capped(self.config.max_iterations)
         while self._iteration < self.config.max_iterations and not stopped():
             t0 = self.clock()
             self.loop.drain()
@@ -318,7 +317,7 @@ class ExplorationCoordinator:
             if not robots:
                 robots = self._await_return(stopped)
                 if not robots:
-                    self._ending = ("failed", "no live agent came back in time")
+                    self._ending = Ending.no_agents()
                     break
             self.maps.catch_up(robots)
             self._broadcast_map()
@@ -348,13 +347,12 @@ class ExplorationCoordinator:
                 if not work and self.stand_in is None and self.waits.await_absent(stopped):
                     continue  # an agent that was cut off is back, with its map
                 if not work:
-                    completed = True
-                    self._ending = ("completed", "")
+                    self._ending = Ending.completed()
                     break
                 if self.waits.await_mav(stopped):
                     continue  # plan this iteration again, with the MAV back
                 goals_left = work
-                self._ending = ("failed", f"no MAV came back for {work} elevated goals")
+                self._ending = Ending.no_mavs(work)
                 break
             goals_left = unallottable_goals(plan)
             if goals_left:
@@ -364,7 +362,7 @@ class ExplorationCoordinator:
                     self._iteration,
                     goals_left,
                 )
-                self._ending = ("stopped", f"{goals_left} goals left that no allotment can take")
+                self._ending = Ending.unallottable(goals_left)
                 break
             self.orders.begin()
             self._publish_status("running")
@@ -402,8 +400,9 @@ class ExplorationCoordinator:
                     )
                 )
             self._iteration += 1
-        if stopped() and not completed:
-            self._ending = ("stopped", "signal")
+        completed = self._ending.outcome == "completed"
+        if stopped() and not completed:  # a signal, or a stand-in that handed back
+            self._ending = self.stand_in.ending() if self.stand_in else Ending.signal()
         self._reconcile()
         # The last iteration's reports are in the map (unless the loop broadcast it already).
         self._broadcast_map(log_free=len(self.broadcast.newly_free) < len(self._mission_s))
@@ -435,6 +434,7 @@ class ExplorationCoordinator:
             planning_cell_m=self.planner.planning_cell_m,
             teams=list(self.team_log.history),
             team_of=TeamLog.final(self.planner),
+            stopped=self._ending.stopped,
         )
 
     def _reconcile(self) -> None:

@@ -46,6 +46,7 @@ def save_result(result: RunResult, path: str | Path) -> None:
         "planning_cell_m": result.planning_cell_m,
         "build_times_s": result.build_times_s,
         "goals_left": result.goals_left,
+        "stopped": result.stopped,
         "solve_times_s": result.solve_times_s,
         "teams": result.teams,
         "team_of": result.team_of,
@@ -128,9 +129,17 @@ def load_result(path: str | Path) -> RunResult:
                 ),
                 build_times_s=[float(v) for v in meta.get("build_times_s", [])],
                 goals_left=int(meta.get("goals_left", 0)),
+                stopped=_stop_word(meta.get("stopped")),
                 solve_times_s=[float(v) for v in meta.get("solve_times_s", [])],
                 teams=[dict(t) for t in meta.get("teams", [])],
                 team_of={str(a): int(t) for a, t in meta.get("team_of", {}).items()},
             )
     except (OSError, KeyError, ValueError, TypeError, EOFError) as exc:
         raise ResultFileError(f"{path} is not a readable tandem run result: {exc}") from exc
+
+
+def _stop_word(value: object) -> str | None:
+    """``RunResult.stopped`` as stored: a word or null (absent in older files)."""
+    if value is None or isinstance(value, str):
+        return value
+    raise TypeError(f"stopped must be a word or null, got {value!r}")

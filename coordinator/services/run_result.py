@@ -11,8 +11,50 @@ import numpy.typing as npt
 
 from coordinator.services.admission import AgentRecord
 from protocol.grid import GridGeometry
+from protocol.messages import RunOutcome
 
-__all__ = ["IterationInfo", "RunResult"]
+__all__ = ["Ending", "IterationInfo", "RunResult"]
+
+
+@dataclass(frozen=True, slots=True)
+class Ending:
+    """How a run ended: the outcome and reason its agents are told (``CoordStatus``), and
+    ``stopped``, the summary's word for why a run that did not complete ended (None when it
+    completed or has not ended)."""
+
+    outcome: RunOutcome = ""
+    stopped: str | None = None
+    reason: str = ""
+
+    @classmethod
+    def completed(cls) -> Ending:
+        return cls("completed")
+
+    @classmethod
+    def capped(cls, max_iterations: int) -> Ending:
+        return cls("stopped", "max_iterations", f"max_iterations ({max_iterations}) reached")
+
+    @classmethod
+    def signal(cls) -> Ending:
+        return cls("stopped", "signal", "signal")
+
+    @classmethod
+    def unallottable(cls, goals_left: int) -> Ending:
+        """Reachable goals no allotment can take (a MAV goal no UGV can watch, Eq. 7)."""
+        return cls("stopped", "unallottable", f"{goals_left} goals left that no allotment can take")
+
+    @classmethod
+    def no_agents(cls) -> Ending:
+        return cls("failed", "no_agents", "no live agent came back in time")
+
+    @classmethod
+    def no_mavs(cls, elevated_goals: int) -> Ending:
+        """The floor is done; the elevated layer is not, and no MAV came back."""
+        return cls("failed", "no_mavs", f"no MAV came back for {elevated_goals} elevated goals")
+
+    @classmethod
+    def error(cls, exc: Exception) -> Ending:
+        return cls("failed", "error", str(exc)[:1000])
 
 
 @dataclass(frozen=True, slots=True, kw_only=True)
@@ -73,3 +115,6 @@ class RunResult:
     team_of: dict[str, int] = field(default_factory=dict)
     #: Messages the communication model dropped (None: no model, an ideal network).
     messages_dropped: dict[str, Any] | None = None
+    #: Why a run that did not complete ended (:attr:`Ending.stopped`; None: it completed, or
+    #: a result file that did not record it).
+    stopped: str | None = None

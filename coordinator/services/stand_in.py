@@ -27,6 +27,7 @@ import logging
 import threading
 from collections.abc import Callable
 
+from coordinator.services.run_result import Ending
 from protocol import keys
 from protocol.loop import OwnerLoop, Presence
 
@@ -89,6 +90,12 @@ class StandInRole:
         if self.reason:
             log.warning("stand-in for %s: handing back: %s", self.issuer, self.reason)
         return bool(self.reason)
+
+    def ending(self) -> Ending:
+        """How a stand-in's run that was stopped ended: handed back, or by a signal."""
+        if self.handed_back():
+            return Ending("stopped", "handed_back", f"handed back: {self.reason}")
+        return Ending.signal()
 
     def stopped(self, stopped: Callable[[], bool]) -> Callable[[], bool]:
         """``stopped`` that is also true once the stand-in handed back (kept for

@@ -130,6 +130,7 @@ def build_summary(
         "seed": seed,
         "allocator": allocator,
         "completed": result.completed,
+        "stopped": result.stopped,
         "goals_left": result.goals_left,
         "iterations": result.iterations,
         "total_distance_m": round(sum(r.distance_m for r in result.agents.values()), 6),

@@ -296,7 +296,7 @@ def test_deployed_coordinator_writes_summary_and_map(tmp_path: Path) -> None:
             if proc.poll() is None:
                 proc.kill()
     summary = json.loads((out / "summary.json").read_text())
-    assert summary["completed"] is True and summary["seed"] is None
+    assert summary["completed"] is True and summary["seed"] is None and summary["stopped"] is None
     assert [a["id"] for a in summary["agents"]] == ["ugv1", "ugv2"]
     assert summary["coverage"]["floor"] > 0.99
     assert (out / "map.png").stat().st_size > 0

@@ -76,3 +76,28 @@ def test_counts_that_do_not_add_up_are_refused(tmp_path: Path) -> None:
     np.savez_compressed(path, **arrays)
     with pytest.raises(ResultFileError, match="newly_free"):
         load_result(path)
+
+
+def test_why_a_run_stopped_round_trips_and_a_bad_word_is_refused(tmp_path: Path) -> None:
+    """RunResult.stopped loads as saved; an older file without it loads None; a value that is
+    not a word or null is not a tandem result."""
+    path = tmp_path / "result.npz"
+    result = _result()
+    result.completed, result.stopped = False, "no_mavs"
+    save_result(result, path)
+    assert load_result(path).stopped == "no_mavs"
+    with np.load(path) as data:
+        arrays = {k: data[k] for k in data.files}
+    meta = json.loads(bytes(arrays["meta"]).decode())
+    for value, loads in ((None, True), ("absent", True), (5, False)):
+        if value == "absent":
+            meta.pop("stopped", None)
+        else:
+            meta["stopped"] = value
+        arrays["meta"] = np.frombuffer(json.dumps(meta).encode(), dtype=np.uint8)
+        np.savez_compressed(path, **arrays)
+        if loads:
+            assert load_result(path).stopped is None
+        else:
+            with pytest.raises(ResultFileError, match="stopped must be a word or null"):
+                load_result(path)

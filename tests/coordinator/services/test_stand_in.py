@@ -88,7 +88,7 @@ def test_a_stand_in_that_hands_back_says_nothing_to_the_agents() -> None:
     config = CoordinatorConfig(fleet="f", stand_in_for="ugv2", join_timeout_s=0.2)
     coord = ExplorationCoordinator(port, config, GEOMETRY, NearestAllocator(), host_gone=gone)
     result = coord.run()
-    assert not result.completed
+    assert not result.completed and result.stopped == "handed_back"
     assert not [k for k, _ in port.puts if k == "tandem/f/coord/status"]
 
 

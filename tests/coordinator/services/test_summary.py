@@ -66,6 +66,8 @@ def test_no_known_map_no_coverage(world: str) -> None:
     result = run_in_process(ExploreScenario(world=world, ugvs=1, seed=0, max_iterations=2))
     summary = build_summary(result, None, world=world, seed=None, allocator="nearest")
     assert summary["coverage"] == {"floor": None, "elevated": None, "total": None}
+    # A deployed coordinator's summary says why its run stopped, as tandem-sim's does.
+    assert summary["completed"] is False and summary["stopped"] == "max_iterations"
     assert summary["coverage_over_time"] is None
     assert Path(world).is_file()
 
