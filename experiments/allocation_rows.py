@@ -29,10 +29,10 @@ class RunRow(_SettingRow):
     """One run: the CSV row (times are the medians over the run's iterations).
 
     ``agent_distances_m`` is ``id=metres`` per agent, ``;``-separated. ``stopped`` is why a
-    run that is not ``completed`` ended: ``"max_iterations"``, ``"unallottable"`` (goals left
-    that no allotment could take), ``"ended"`` (the coordinator
-    stopped without finishing, e.g. its agents left) or ``"error"`` (the run failed: the
-    numbers are zeros and ``error`` says why). ``warnings`` counts the WARNING records
+    run that is not ``completed`` ended, summary.json's word (``"max_iterations"``,
+    ``"unallottable"``: goals left that no allotment could take, ``"no_agents"``,
+    ``"no_mavs"``), or ``"error"`` (the run failed: the numbers are zeros and ``error`` says
+    why). ``warnings`` counts the WARNING records
     logged during the run and ``first_warning`` is the first (logger: message).
     """
 

@@ -108,7 +108,7 @@ def run_one(spec: RunSpec) -> RunOutcome:
         ip_solve_time_median_s=median(res.solve_times_s),
         wall_time_s=res.wall_time_s,
         warnings=counter.count,
-        stopped=stopped(res.completed, res.iterations, spec.max_iterations, res.goals_left),
+        stopped=stopped(res),
         first_warning=counter.first,
     )
     # The planner runs once more than ``progress`` is called (the last plan finds nothing

@@ -13,7 +13,7 @@ from collections.abc import Iterator, Sequence
 from contextlib import contextmanager
 from pathlib import Path
 
-from coordinator.services.run_result import IterationInfo
+from coordinator.services.run_result import IterationInfo, RunResult
 from sims.explore import ExploreRun, scenario_truth
 from sims.fleet import run_in_process
 from sims.scenario import ExploreScenario
@@ -68,11 +68,10 @@ def describe(exc: BaseException) -> str:
     return f"{type(exc).__name__}: {exc}{where if frames else ''}"
 
 
-def stopped(completed: bool, iterations: int, max_iterations: int, goals_left: int) -> str:
-    """Why a run ended: ``""`` (completed), ``"unallottable"``, ``"max_iterations"`` or
-    ``"ended"`` (the coordinator stopped without finishing)."""
-    if completed:
+def stopped(result: RunResult) -> str:
+    """Why a run ended, as summary.json says it: ``""`` (completed) or the coordinator's word
+    (``RunResult.stopped``: ``"max_iterations"``, ``"unallottable"``, ``"no_agents"``,
+    ``"no_mavs"``, ...); ``"ended"`` for a result that does not say."""
+    if result.completed:
         return ""
-    if goals_left:
-        return "unallottable"  # goals left that no allotment can take (summary.json's word)
-    return "max_iterations" if iterations >= max_iterations else "ended"
+    return result.stopped or "ended"

@@ -40,9 +40,10 @@ class RunRow(_SettingRow):
     frontiers, costs and every team's IP). ``team_count_max`` and ``team_count_mean`` are
     over the iterations (1 for ``centralized``), ``teams_final`` the last iteration's
     count. ``messages_dropped`` is what the comm model dropped (0 on an ideal network).
-    ``stopped`` is why a run that is not ``completed`` ended: ``"max_iterations"``,
-    ``"unallottable"``, ``"ended"`` or ``"error"`` (the numbers are zeros and ``error`` says
-    why); ``warnings`` counts the WARNING records logged during the run.
+    ``stopped`` is why a run that is not ``completed`` ended, summary.json's word
+    (``"max_iterations"``, ``"unallottable"``, ``"no_agents"``, ``"no_mavs"``), or
+    ``"error"`` (the numbers are zeros and ``error`` says why); ``warnings`` counts the
+    WARNING records logged during the run.
     """
 
     completed: bool

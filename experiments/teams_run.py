@@ -119,9 +119,7 @@ def run_one(spec: RunSpec) -> RunOutcome:
         messages_dropped=int(dropped.get("total", 0)),
         wall_time_s=result.wall_time_s,
         warnings=counter.count,
-        stopped=stopped(
-            result.completed, result.iterations, spec.max_iterations, result.goals_left
-        ),
+        stopped=stopped(result),
         first_warning=counter.first,
     )
     # Entry k of the time lists is iteration k's plan (the planner runs once more than

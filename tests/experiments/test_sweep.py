@@ -6,6 +6,8 @@ import dataclasses
 import subprocess
 import sys
 import time
+from types import SimpleNamespace
+from typing import Any
 
 import pytest
 
@@ -84,12 +86,17 @@ def test_a_worker_ends_when_its_experiment_is_gone() -> None:
     assert done.returncode == 1 and time.monotonic() - started < 20
 
 
-def test_a_run_with_unallottable_goals_says_so() -> None:
-    """The CSV's stopped column names summary.json's reason for goals no allotment takes."""
-    assert stopped(False, 12, 1000, goals_left=3) == "unallottable"
-    assert stopped(False, 1000, 1000, goals_left=0) == "max_iterations"
-    assert stopped(False, 12, 1000, goals_left=0) == "ended"
-    assert stopped(True, 12, 1000, goals_left=0) == ""
+def test_the_stopped_column_is_the_summarys_word() -> None:
+    """The CSV's stopped column is the coordinator's word, as summary.json's."""
+    from coordinator.services.run_result import Ending
+
+    def result(completed: bool, word: str | None) -> Any:
+        return SimpleNamespace(completed=completed, stopped=word)
+
+    assert stopped(result(False, Ending.unallottable(3).stopped)) == "unallottable"
+    assert stopped(result(False, Ending.no_mavs(4).stopped)) == "no_mavs"
+    assert stopped(result(False, None)) == "ended"  # an older result file
+    assert stopped(result(True, None)) == ""
 
 
 @dataclasses.dataclass(frozen=True, slots=True)
