@@ -1,18 +1,18 @@
-"""LaserScanner.scan (the compiled walk) against the numpy walk in stages it replaced.
+"""LaserScanner.scan (the compiled walk) against the vectorised numpy walk it replaced.
 
-The baseline is ``tests/sims/laser_staged.py`` (the vectorised walk in stages, as it was),
-measured in the same run on the same poses: free cells of a warehouse of ``--cells`` cells
-(``bench_scale.warehouse``, 0.03 m, so 268 crossings per axis of an 8 m ray; default 1.7 M
-cells) and of every built-in world, with random headings, the default laser (8 m, 360 rays).
-Both scanners run in turn on each pose set, ``--repeat`` times; the table holds the median
-milliseconds per scan (CPU time of this process: user and kernel) and their ratio. Both
-walks' cells are compared with the walk of every crossing (``tests/sims/laser_oracle.py``)
-on every pose, and a mismatch stops the benchmark. The first call's compile is not timed.
+The baseline is ``tests/sims/laser_oracle.py`` (the walk of every crossing, as the last
+release scanned; also the tests' oracle), measured in the same run on the same poses: free
+cells of a warehouse of ``--cells`` cells (``bench_scale.warehouse``, 0.03 m, so 268
+crossings per axis of an 8 m ray; default 1.7 M cells) and of every built-in world, with
+random headings, the default laser (8 m, 360 rays). Both scanners run in turn on each pose
+set, ``--repeat`` times; the table holds the median milliseconds per scan (CPU time of this
+process: user and kernel) and their ratio. The compiled walk's cells are compared with the
+baseline's on every pose, and a mismatch stops the benchmark. The first call's compile is
+not timed.
 
 Last, the warehouse poses are scanned through one scanner by one thread and then split
 between two threads: the compiled walk releases the GIL, so on two idle cores the two
-threads take about half the wall time of one (the numpy walk holds the GIL between its
-array operations).
+threads take about half the wall time of one.
 
 Run: ``python benchmarks/bench_laser.py [--cells N] [--poses N] [--repeat N]``.
 """
@@ -62,26 +62,17 @@ def compare(name: str, truth: OccupancyMap, poses: list[Pose], repeat: int) -> N
     """One table row: both scanners on the same poses, interleaved; outputs checked."""
     sys.path.insert(0, str(ROOT))
     from tests.sims.laser_oracle import ReferenceScanner
-    from tests.sims.laser_staged import StagedScanner
 
-    ours, staged, full = (
-        LaserScanner(LaserConfig()),
-        StagedScanner(LaserConfig()),
-        ReferenceScanner(LaserConfig()),
-    )
+    ours, full = LaserScanner(LaserConfig()), ReferenceScanner(LaserConfig())
     for pose in poses:
-        want = full.scan(truth, *pose)
-        for walk, got in (
-            ("compiled", ours.scan(truth, *pose)),
-            ("staged", staged.scan(truth, *pose)),
-        ):
-            if not (np.array_equal(got[0], want[0]) and np.array_equal(got[1], want[1])):
-                raise SystemExit(f"{name}: the {walk} walk's cells differ at pose {pose}")
-    times: dict[str, list[float]] = {"compiled": [], "staged": []}
+        want, got = full.scan(truth, *pose), ours.scan(truth, *pose)
+        if not (np.array_equal(got[0], want[0]) and np.array_equal(got[1], want[1])):
+            raise SystemExit(f"{name}: the compiled walk's cells differ at pose {pose}")
+    times: dict[str, list[float]] = {"compiled": [], "full": []}
     for _ in range(repeat):
-        times["staged"].append(time_scans(staged.scan, truth, poses))
+        times["full"].append(time_scans(full.scan, truth, poses))
         times["compiled"].append(time_scans(ours.scan, truth, poses))
-    new, base = statistics.median(times["compiled"]), statistics.median(times["staged"])
+    new, base = statistics.median(times["compiled"]), statistics.median(times["full"])
     print(f"{name:<34} {len(poses):>6} {new:>11.3f} {base:>10.3f} {base / new:>9.2f}")
 
 
@@ -104,12 +95,12 @@ def wall_time(scan: object, truth: OccupancyMap, poses: list[Pose], threads: int
 def threads(truth: OccupancyMap, poses: list[Pose], repeat: int) -> None:
     """Wall time of one thread and of two threads scanning the same poses."""
     sys.path.insert(0, str(ROOT))
-    from tests.sims.laser_staged import StagedScanner
+    from tests.sims.laser_oracle import ReferenceScanner
 
     print(f"\n{'walk':<10} {'1 thread s':>11} {'2 threads s':>12} {'ratio':>6}")
     for name, scanner in (
         ("compiled", LaserScanner(LaserConfig())),
-        ("staged", StagedScanner(LaserConfig())),
+        ("full", ReferenceScanner(LaserConfig())),
     ):
         one = statistics.median(wall_time(scanner.scan, truth, poses, 1) for _ in range(repeat))
         two = statistics.median(wall_time(scanner.scan, truth, poses, 2) for _ in range(repeat))
@@ -131,7 +122,7 @@ def main() -> None:
     sys.path.insert(0, str(Path(__file__).resolve().parent))
     from bench_scale import warehouse
 
-    print(f"{'map':<34} {'poses':>6} {'compiled ms':>11} {'staged ms':>10} {'x staged':>9}")
+    print(f"{'map':<34} {'poses':>6} {'compiled ms':>11} {'full ms':>10} {'x full':>9}")
     house = warehouse(args.cells)
     name = f"warehouse {house.geometry.width}x{house.geometry.height}"
     house_poses = free_poses(house, args.poses, args.seed)

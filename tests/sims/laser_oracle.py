@@ -1,5 +1,5 @@
-"""The laser's vectorised walk of every crossing up to the range, as it was before the walk
-went in stages: the oracle that the staged walk must match cell for cell and bit for bit.
+"""The laser's vectorised walk of every crossing up to the range, as the last release scanned:
+the oracle that the compiled walk must match cell for cell and bit for bit.
 
 Kept as it was, so that a change to :mod:`sims.ray_walk` is checked against the semantics
 the simulations were recorded with (ties, the clip of the crossing counts, unknown cells).
@@ -21,7 +21,7 @@ _NO_VALUE = np.int8(-2)
 
 
 class ReferenceScanner:
-    """LaserScanner.scan as it was before the staged walk (the padded grid cached alike)."""
+    """LaserScanner.scan as it was before the compiled walk (the padded grid cached alike)."""
 
     def __init__(self, config: LaserConfig) -> None:
         """Keep the configuration; the first scan of a map pads it."""
