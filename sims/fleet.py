@@ -16,7 +16,6 @@ block them) and MAVs fly above the desks.
 from __future__ import annotations
 
 import contextlib
-import dataclasses
 import logging
 import subprocess
 import tempfile
@@ -36,6 +35,7 @@ from coordinator.services.exploration import (
     RunResult,
 )
 from coordinator.services.result_io import load_result
+from coordinator.services.settings import config_toml
 from coordinator.team_config import TeamConfig
 from coordinator.teams import TeamFormationConfig
 from protocol import keys
@@ -87,20 +87,12 @@ def _coordinator_config(scenario: ExploreScenario) -> CoordinatorConfig:
 
 
 def _write_team_toml(team: TeamConfig, teams: TeamFormationConfig, path: Path) -> None:
-    """A ``tandem-coordinator --config`` file holding the ``[team]`` fields the fleet sets
-    and its team formation (``[teams]``, team mode: Dewan et al. 2013 §IV)."""
-    lines = ["[team]"] + [
-        f"{name} = {getattr(team, name)!r}"
-        for name in ("mav_radius_m", "ugv_sensor_range_m", "ugv_horizon_m")
-    ]
+    """A ``tandem-coordinator --config`` file holding the fleet's ``[team]`` settings and its
+    team formation (``[teams]``, team mode: Dewan et al. 2013 §IV)."""
+    tables: dict[str, object] = {"team": team}
     if teams != TeamFormationConfig():
-        lines.append("[teams]")
-        lines += [
-            f"{f.name} = {getattr(teams, f.name)!r}"
-            for f in dataclasses.fields(teams)
-            if getattr(teams, f.name) is not None
-        ]
-    path.write_text("\n".join(lines) + "\n", encoding="utf-8")
+        tables["teams"] = teams
+    path.write_text(config_toml(tables), encoding="utf-8")
 
 
 def run_in_process(

@@ -14,13 +14,14 @@ from __future__ import annotations
 import dataclasses
 import json
 import math
+from collections.abc import Mapping
 from typing import Any, Final
 
 from coordinator.services.config import CoordinatorConfig
 from protocol import codec
 from protocol.messages import PlannerSettings
 
-__all__ = ["PLANNING_FIELDS", "planning_toml", "settings_payload"]
+__all__ = ["PLANNING_FIELDS", "config_toml", "planning_toml", "settings_payload"]
 
 #: The :class:`CoordinatorConfig` fields a stand-in takes from the centre.
 PLANNING_FIELDS: Final = (
@@ -69,23 +70,24 @@ def _table(obj: Any, name: str, out: list[str]) -> None:
         _table(value, sub, out)
 
 
-def planning_toml(config: CoordinatorConfig) -> str:
-    """The :data:`PLANNING_FIELDS` of ``config`` as a ``tandem-coordinator --config`` file.
-
-    Loading it (:func:`protocol.config.load_config`) gives those fields back exactly; every
-    other field keeps its default.
-    """
-    lines: list[str] = []
-    tables: list[tuple[str, Any]] = []
-    for name in PLANNING_FIELDS:
-        value = getattr(config, name)
+def config_toml(fields: Mapping[str, Any]) -> str:
+    """Top-level ``fields`` of a ``--config`` file as TOML: values first, then dataclasses as
+    tables (nested ones as sub-tables). Loading it (:func:`protocol.config.load_config`)
+    gives the values back exactly; a field left out keeps its default."""
+    lines = [
+        f"{name} = {_literal(value, name)}"
+        for name, value in fields.items()
+        if not dataclasses.is_dataclass(value)
+    ]
+    for name, value in fields.items():
         if dataclasses.is_dataclass(value):
-            tables.append((name, value))
-        else:
-            lines.append(f"{name} = {_literal(value, name)}")
-    for name, value in tables:
-        _table(value, name, lines)
+            _table(value, name, lines)
     return "\n".join(lines) + "\n"
+
+
+def planning_toml(config: CoordinatorConfig) -> str:
+    """The :data:`PLANNING_FIELDS` of ``config`` as a ``tandem-coordinator --config`` file."""
+    return config_toml({name: getattr(config, name) for name in PLANNING_FIELDS})
 
 
 def settings_payload(config: CoordinatorConfig, allocator: str) -> bytes:
