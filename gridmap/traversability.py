@@ -19,6 +19,7 @@ import numpy.typing as npt
 from scipy import ndimage
 
 from gridmap.errors import PlanningError
+from gridmap.replica import changed_flat
 from protocol.grid import FREE, OCCUPIED, GridGeometry
 
 __all__ = ["Traversability", "changed_cells", "cover", "disc_rectangles", "inflate"]
@@ -166,22 +167,9 @@ class Traversability:
 def changed_cells(
     new: npt.NDArray[np.int8], old: npt.NDArray[np.int8]
 ) -> tuple[npt.NDArray[np.int64], npt.NDArray[np.int64]]:
-    """Rows and columns of the cells where two int8 grids of one shape differ.
-
-    Compared eight cells at a time (as 64-bit words), then cell by cell inside the words
-    that differ: a map changes in few cells between versions.
-    """
-    a = np.ascontiguousarray(new).reshape(-1)
-    b = np.ascontiguousarray(old).reshape(-1)
-    whole = a.size - a.size % 8
-    words = np.flatnonzero(a[:whole].view(np.uint64) != b[:whole].view(np.uint64))
-    if words.size > a.size // 64:  # a large change (a first map): one cell-wise pass
-        iy, ix = np.nonzero(np.asarray(new) != np.asarray(old))
-        return iy.astype(np.int64), ix.astype(np.int64)
-    flat = (words[:, None] * 8 + np.arange(8)).reshape(-1)
-    flat = np.concatenate(
-        [flat[a[flat] != b[flat]], whole + np.flatnonzero(a[whole:] != b[whole:])]
-    )
+    """Rows and columns of the cells where two int8 grids of one shape differ (compared a
+    word at a time: :func:`gridmap.replica.changed_flat`)."""
+    flat = changed_flat(new.reshape(-1), old.reshape(-1)).astype(np.int64)
     width = new.shape[1]
     return flat // width, flat % width
 
